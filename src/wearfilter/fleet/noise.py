@@ -17,12 +17,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 import scipy.optimize
 
 from wearfilter.fleet.data import DegradationData
 from wearfilter.fleet.priors import FleetPrior, check_fleet
-from wearfilter.fleet.transforms import _LOG_2PI
+from wearfilter.fleet.stack import Stack, path_logliks, stack_arrays
 from wearfilter.util import (
     check_choice,
     check_finite,
@@ -75,64 +74,38 @@ class FilterNoise:
 
 
 @dataclass(frozen=True, eq=False)
-class _Padded:
-    """Units padded to a common length, with the parameter-free parts of the path covariance
-    precomputed for batched Gaussian likelihoods (the padding is an identity block)."""
+class _Prepared:
+    """Transformed readings of a fleet for the O(readings) likelihood."""
 
-    n: np.ndarray  # (U,) readings per unit
-    r: np.ndarray  # (U, m) residuals z - X mu (0 in the padding)
-    K0: np.ndarray  # (U, m, m) X Sigma X' on reading pairs
-    Kl: np.ndarray  # (U, m, m) min(ti, tj) on reading pairs
-    Kr: np.ndarray  # (U, m, m) a^2 b / 2 - a^3 / 6 on reading pairs
-    dz2: np.ndarray  # (U, m) h'(y)^2 on readings, 0 in the padding
-    obs: np.ndarray  # (U, m) 1.0 on readings, 0 in the padding
+    t: np.ndarray  # (N,) times
+    z: np.ndarray  # (N,) h(y)
+    dz2: np.ndarray  # (N,) h'(y)^2 (delta method of the original measurement)
+    starts: np.ndarray  # (U + 1,) offsets
     log_jac: float  # sum log h'(y) over all readings
+    durations: np.ndarray  # (U,) last reading time of each unit
 
 
-def _padded(prior: FleetPrior, data: DegradationData) -> _Padded:
-    tr = prior.transform
-    rows = []
-    for lab, t, y in data:
-        tr.check(y, f"unit {lab!r}")
-        rows.append((np.asarray(t, float), tr.forward(y), tr.derivative(y)))
-    n = np.array([r[0].size for r in rows])
-    U, m = n.size, int(n.max())
-    T = np.zeros((U, m))
-    Z = np.zeros((U, m))
-    D = np.zeros((U, m))
-    M = np.zeros((U, m), dtype=bool)
-    for i, (t, z, d) in enumerate(rows):
-        T[i, : t.size], Z[i, : t.size], D[i, : t.size], M[i, : t.size] = t, z, d, True
-    mu, S = prior.mean, prior.cov
-    ti, tj = T[:, :, None], T[:, None, :]
-    a, b = np.minimum(ti, tj), np.maximum(ti, tj)
-    pair = M[:, :, None] & M[:, None, :]
-    K0 = np.where(pair, S[0, 0] + S[0, 1] * (ti + tj) + S[1, 1] * ti * tj, 0.0)  # X Sigma X'
-    Kl = np.where(pair, a, 0.0)  # Brownian level: min(ti, tj)
-    Kr = np.where(pair, a * a * b / 2.0 - a**3 / 6.0, 0.0)  # integrated rate random walk
-    r = np.where(M, Z - mu[0] - mu[1] * T, 0.0)
-    lj = float(sum(np.sum(np.log(np.abs(row[2]))) for row in rows))
-    return _Padded(n, r, K0, Kl, Kr, D**2, M.astype(float), lj)
-
-
-def _marginal(p: _Padded, level_noise: float, rate_noise: float, meas_std: float,
-              measurement: str) -> np.ndarray:
-    """Per-unit log N(z; X mu, X Sigma X' + ql K_l + qr K_r + D) (U,), -inf if not PD."""
-    K = p.K0 + level_noise**2 * p.Kl + rate_noise**2 * p.Kr
-    if measurement == "transformed":
-        noise = meas_std**2 * p.obs
+def _prepared(prior: FleetPrior, data: DegradationData | Stack) -> _Prepared:
+    if isinstance(data, Stack):
+        s = data
     else:
-        noise = meas_std**2 * p.dz2  # delta method: sd(z) = s h'(y)
-    m = K.shape[1]
-    idx = np.arange(m)
-    K[:, idx, idx] += noise + (1.0 - p.obs)  # D on the readings, identity in the padding
-    try:
-        L = np.linalg.cholesky(K)
-    except np.linalg.LinAlgError:
-        return np.full(p.n.size, -np.inf)
-    w = np.linalg.solve(L, p.r[:, :, None])[:, :, 0]  # L^-1 r
-    logdet = 2.0 * np.sum(np.log(np.diagonal(L, axis1=1, axis2=2)), axis=1)
-    return -0.5 * (np.sum(w * w, axis=1) + logdet + p.n * _LOG_2PI)
+        s = stack_arrays(data.units, [t for _, t, _ in data], [y for _, _, y in data])
+    tr = prior.transform
+    bad = ~tr.valid(s.y)
+    if bad.any():
+        tr.check(s.y[bad][:1], f"unit {s.labels[int(s.uid[np.flatnonzero(bad)[0]])]!r}")
+    d = tr.derivative(s.y)
+    starts = s.starts
+    return _Prepared(s.t, tr.forward(s.y), d * d, starts, float(np.sum(np.log(np.abs(d)))),
+                     s.t[starts[1:] - 1] if s.n_units else np.zeros(0))
+
+
+def _marginal(p: _Prepared, prior: FleetPrior, level_noise: float, rate_noise: float,
+              meas_std: float, measurement: str) -> np.ndarray:
+    """Per-unit log N(z; X mu, X Sigma X' + ql K_l + qr K_r + D) (U,), -inf if not PD."""
+    var = meas_std**2 * (p.dz2 if measurement == "original" else np.ones_like(p.z))
+    return path_logliks(p.t, p.z, var, p.starts, prior.mean, prior.cov, level_noise,
+                        rate_noise)
 
 
 def fleet_marginal_loglik(
@@ -172,8 +145,8 @@ def fleet_marginal_loglik(
     Brownian motion and drifts at a rate that is itself a Brownian motion (the continuous-time
     form of :class:`~wearfilter.estimation.LinearDriftModel`'s ``Q``).
     """
-    p = _padded(prior, check_fleet(data, min_units=1))
-    ll = float(_marginal(p, noise.level_noise, noise.rate_noise,
+    p = _prepared(prior, check_fleet(data, min_units=1))
+    ll = float(_marginal(p, prior, noise.level_noise, noise.rate_noise,
                          noise.measurement_std, noise.measurement).sum())
     return ll + (p.log_jac if noise.measurement == "original" else 0.0)
 
@@ -192,7 +165,7 @@ def no_process_noise(prior: FleetPrior, measurement: str = "transformed") -> Fil
 
 def fit_filter_noise(
     prior: FleetPrior,
-    data: DegradationData,
+    data: DegradationData | Stack,
     *,
     measurement: str = "transformed",
     process_noise: bool = True,
@@ -204,7 +177,7 @@ def fit_filter_noise(
     ----------
     prior : FleetPrior
         Fitted from the same units (the prior of the state at ``t = 0`` is held fixed).
-    data : DegradationData
+    data : DegradationData or Stack
         The training units (never the unit to be forecast).
     measurement : {"transformed", "original"}
         Measurement model of the filter (see :func:`fleet_model`).
@@ -231,54 +204,70 @@ def fit_filter_noise(
     to exactly 0.  A scale the likelihood-ratio test does not support is set to 0 too: a
     tiny but non-zero rate noise would make the rate a dynamic state that the particle
     filter cannot regularise (its cloud collapses), whereas a rate with no noise is a static
-    parameter (Liu-West regularised).
+    parameter (Liu-West regularised).  Every likelihood evaluation is one O(readings) pass
+    (:func:`~wearfilter.fleet.stack.path_logliks`), memory O(units).
     """
     measurement = check_choice("measurement", measurement, ("transformed", "original"))
-    data = check_fleet(data, min_units=1)
-    p = _padded(prior, data)
-    dur = float(np.median([t[-1] for _, t, _ in data]))
-    dur = dur if dur > 0 else 1.0
-    s_ref = prior.noise_std if measurement == "transformed" else prior.measurement_std
-    l_ref = prior.noise_std / math.sqrt(dur)
-    r_sd = math.sqrt(prior.cov[1, 1]) or abs(prior.mean[1]) or 1.0
-    r_ref = r_sd / math.sqrt(dur)
-    lo_p, hi_p = math.log(1e-4), math.log(1e2)
-    lo_s, hi_s = math.log(1e-2), math.log(1e2)
-    jac = p.log_jac if measurement == "original" else 0.0
-
-    def negll(x: np.ndarray) -> float:
-        ql = l_ref * math.exp(x[0]) if x[0] > lo_p + 1e-9 else 0.0
-        qr = r_ref * math.exp(x[1]) if x[1] > lo_p + 1e-9 else 0.0
-        v = _marginal(p, ql, qr, s_ref * math.exp(x[2]), measurement).sum()
-        return float(-v) if np.isfinite(v) else 1e300
-
-    def negll_static(x: float) -> float:
-        v = _marginal(p, 0.0, 0.0, s_ref * math.exp(x), measurement).sum()
-        return float(-v) if np.isfinite(v) else 1e300
-
-    st = scipy.optimize.minimize_scalar(negll_static, bounds=(lo_s, hi_s), method="bounded",
+    if not isinstance(data, Stack):
+        data = check_fleet(data, min_units=1)
+    p = _prepared(prior, data)
+    obj = _Objective(p, prior, measurement)
+    st = scipy.optimize.minimize_scalar(obj.static, bounds=(_LO_S, _HI_S), method="bounded",
                                         options={"xatol": 1e-5})
-    ll_static = -float(st.fun) + jac
+    ll_static = -float(st.fun) + obj.jac
     if not process_noise:
-        return FilterNoise(0.0, 0.0, s_ref * math.exp(float(st.x)), measurement,
+        return FilterNoise(0.0, 0.0, obj.s_ref * math.exp(float(st.x)), measurement,
                            ll_static, ll_static)
+    x, free = _backward_elimination(obj, float(st.x), ll_static, float(lr_critical))
+    ql = obj.l_ref * math.exp(x[0]) if free[0] and x[0] > _LO_P + 1e-3 else 0.0
+    qr = obj.r_ref * math.exp(x[1]) if free[1] and x[1] > _LO_P + 1e-3 else 0.0
+    s = obj.s_ref * math.exp(x[2])
+    ll = float(_marginal(p, prior, ql, qr, s, measurement).sum()) + obj.jac
+    return FilterNoise(ql, qr, s, measurement, ll, ll_static)
 
-    bnd_all = [(lo_p, hi_p), (lo_p, hi_p), (lo_s, hi_s)]
 
-    def fit(free: tuple[bool, bool], starts) -> tuple[np.ndarray, float]:
-        """ML with the process scales in ``free`` fitted, the others 0: (x, -negll)."""
+_LO_P, _HI_P = math.log(1e-4), math.log(1e2)
+_LO_S, _HI_S = math.log(1e-2), math.log(1e2)
+
+
+class _Objective:
+    """Negative log-likelihood of log noise scales relative to reference scales."""
+
+    def __init__(self, p: _Prepared, prior: FleetPrior, measurement: str) -> None:
+        dur = float(np.median(p.durations)) if p.durations.size else 1.0
+        dur = dur if dur > 0 else 1.0
+        self.p, self.prior, self.measurement = p, prior, measurement
+        self.s_ref = prior.noise_std if measurement == "transformed" else prior.measurement_std
+        self.l_ref = prior.noise_std / math.sqrt(dur)
+        r_sd = math.sqrt(prior.cov[1, 1]) or abs(prior.mean[1]) or 1.0
+        self.r_ref = r_sd / math.sqrt(dur)
+        self.jac = p.log_jac if measurement == "original" else 0.0
+
+    def __call__(self, x: np.ndarray) -> float:
+        ql = self.l_ref * math.exp(x[0]) if x[0] > _LO_P + 1e-9 else 0.0
+        qr = self.r_ref * math.exp(x[1]) if x[1] > _LO_P + 1e-9 else 0.0
+        v = _marginal(self.p, self.prior, ql, qr, self.s_ref * math.exp(x[2]),
+                      self.measurement).sum()
+        return float(-v) if np.isfinite(v) else 1e300
+
+    def static(self, x: float) -> float:
+        return self(np.array([_LO_P, _LO_P, x]))
+
+    def fit(self, free: tuple[bool, bool], starts) -> tuple[np.ndarray, float]:
+        """ML with the process scales in ``free`` fitted, the others 0: (x, loglik)."""
         k = [i for i in range(2) if free[i]] + [2]
-        base = np.array([lo_p, lo_p, 0.0])
+        base = np.array([_LO_P, _LO_P, 0.0])
+        bnds = [(_LO_P, _HI_P), (_LO_P, _HI_P), (_LO_S, _HI_S)]
 
         def obj(xk: np.ndarray) -> float:
             x = base.copy()
             x[k] = xk
-            return negll(x)
+            return self(x)
 
         best = None
         for x0 in starts:
             res = scipy.optimize.minimize(obj, np.asarray(x0, dtype=float)[k],
-                                          method="Nelder-Mead", bounds=[bnd_all[i] for i in k],
+                                          method="Nelder-Mead", bounds=[bnds[i] for i in k],
                                           options={"xatol": 1e-4, "fatol": 1e-6, "maxiter": 2000})
             if best is None or res.fun < best.fun:
                 best = res
@@ -286,27 +275,24 @@ def fit_filter_noise(
         x[k] = best.x
         return x, -float(best.fun)
 
-    s0 = float(st.x)
-    cur = fit((True, True), ([math.log(0.1), math.log(0.1), s0], [0.0, 0.0, s0 - 0.5],
-                             [lo_p + 1.0, lo_p + 1.0, s0]))
+
+def _backward_elimination(obj: _Objective, s0: float, ll_static: float,
+                          crit: float) -> tuple[np.ndarray, list[bool]]:
+    """Full ML fit, then drop process scales the likelihood-ratio test does not support."""
+    cur = obj.fit((True, True), ([math.log(0.1), math.log(0.1), s0], [0.0, 0.0, s0 - 0.5],
+                                 [_LO_P + 1.0, _LO_P + 1.0, s0]))
     free = [True, True]
-    crit = float(lr_critical)
-    while crit > 0 and any(free):  # backward elimination by likelihood-ratio tests
+    while crit > 0 and any(free):
         cands = []
         for i in (0, 1):
             if free[i]:
                 f = list(free)
                 f[i] = False
-                res = (fit(tuple(f), (cur[0],)) if any(f)
-                       else (np.array([lo_p, lo_p, s0]), ll_static - jac))
+                res = (obj.fit(tuple(f), (cur[0],)) if any(f)
+                       else (np.array([_LO_P, _LO_P, s0]), ll_static - obj.jac))
                 cands.append((res, f))
         res, f = max(cands, key=lambda c: c[0][1])
         if 2.0 * (cur[1] - res[1]) >= crit:
             break  # every remaining scale is supported by the data
         cur, free = res, f
-    x = cur[0]
-    ql = l_ref * math.exp(x[0]) if free[0] and x[0] > lo_p + 1e-3 else 0.0
-    qr = r_ref * math.exp(x[1]) if free[1] and x[1] > lo_p + 1e-3 else 0.0
-    s = s_ref * math.exp(x[2])
-    ll = float(_marginal(p, ql, qr, s, measurement).sum()) + jac
-    return FilterNoise(ql, qr, s, measurement, ll, ll_static)
+    return cur[0], free
