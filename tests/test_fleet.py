@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -15,6 +16,7 @@ from wearfilter.fleet import (
     FilterNoise,
     FleetDriftModel,
     FleetPrior,
+    FleetWarning,
     Transform,
     TransformedDriftModel,
     baseline_posterior,
@@ -147,9 +149,13 @@ def test_fit_fleet_prior_errors():
     neg = DegradationData({"a": ([-1, 1], [0, 1]), "b": ([0, 2], [0.1, 1.2])})
     with pytest.raises(ValueError, match="times >= 0"):
         fit_fleet_prior(neg, noise_std=0.1)
-    with pytest.raises(ValueError, match="model='power' needs values > 0"):
-        fit_fleet_prior(DegradationData({"a": ([0, 1, 2], [0, 1, 2]),
-                                         "b": ([0, 1, 2], [0.5, 1, 2.2])}), model="power")
+    # values at 0: the power model shifts its origin below the smallest value
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FleetWarning)
+        shifted = fit_fleet_prior(DegradationData({"a": ([0, 1, 2], [0, 1, 2]),
+                                                   "b": ([0, 1, 2], [0.5, 1, 2.2])}),
+                                  model="power")
+    assert shifted.transform.offset < 0 and shifted.transform.valid([0.0]).all()
     with pytest.raises(ValueError, match="shape = 1.0 is invalid for model='linear'"):
         fit_fleet_prior(data, shape=1.0)
     with pytest.raises(TypeError, match="expected a DegradationData"):

@@ -20,13 +20,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-import scipy.linalg
-import scipy.optimize
 
 from wearfilter.estimation import (
     check_cov,
 )
 from wearfilter.fleet.data import DegradationData
+from wearfilter.fleet.shapes import profile_shape
+from wearfilter.fleet.stack import Stack, stack_arrays
 from wearfilter.fleet.transforms import _KIND, MODELS, FleetWarning, Transform
 from wearfilter.util import (
     check_array,
@@ -35,31 +35,13 @@ from wearfilter.util import (
     check_positive,
 )
 
-__all__ = ['FleetPrior', 'fit_fleet_prior', 'check_fleet']
+__all__ = ['FleetPrior', 'FleetFits', 'fit_fleet_prior', 'fleet_fits', 'check_fleet']
 
 # --------------------------------------------------------------------------------------------
 # per-unit fits
 # --------------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class _Stack:
-    """Readings of a fleet concatenated unit after unit."""
-
-    labels: tuple[str, ...]
-    t: np.ndarray  # (N,) times
-    y: np.ndarray  # (N,) values
-    counts: np.ndarray  # (U,) readings per unit
-    uid: np.ndarray  # (N,) unit index of each reading
-
-
-def _stack(data: DegradationData) -> _Stack:
-    labels, ts, ys = [], [], []
-    for lab, t, y in data:
-        labels.append(lab)
-        ts.append(np.asarray(t, dtype=float))
-        ys.append(np.asarray(y, dtype=float))
-    counts = np.array([t.size for t in ts])
-    return _Stack(tuple(labels), np.concatenate(ts), np.concatenate(ys), counts,
-                  np.repeat(np.arange(len(ts)), counts))
+def _stack(data: DegradationData) -> Stack:
+    return stack_arrays(data.units, [t for _, t, _ in data], [y for _, _, y in data])
 
 
 def check_fleet(data: object, what: str = "data", *, min_units: int = 2) -> DegradationData:
@@ -93,7 +75,7 @@ class _OLS:
     tmean: np.ndarray  # (U,) mean time
 
 
-def _ols_by_unit(s: _Stack, z: np.ndarray) -> _OLS:
+def _ols_by_unit(s: Stack, z: np.ndarray) -> _OLS:
     """Per-unit least squares of z on [1, t], vectorised over units (centred times)."""
     n = s.counts.astype(float)
     U = n.size
@@ -108,56 +90,6 @@ def _ols_by_unit(s: _Stack, z: np.ndarray) -> _OLS:
     return _OLS(intercept, slope, rss, resid, stt, tm)
 
 
-def _profile_negll(kind: str, shape: float, s: _Stack) -> float:
-    """Concentrated negative log-likelihood (Box-Cox form) of a shape, pooled over units."""
-    tr = Transform(kind, shape)
-    if not tr.valid(s.y).all():
-        return np.inf
-    z = tr.forward(s.y)
-    fit = _ols_by_unit(s, z)
-    rss = float(fit.rss.sum())
-    n = s.y.size
-    if not np.isfinite(rss) or rss <= 0:
-        return np.inf
-    # -l(shape) = N/2 log(RSS/N) - sum log h'(y)   (constants dropped)
-    return 0.5 * n * math.log(rss / n) - tr.log_jacobian(s.y)
-
-
-def _profile_shape(kind: str, s: _Stack) -> tuple[float, bool]:
-    """Shape (offset or lambda) maximising the pooled profile likelihood; (shape, at_bound)."""
-    if kind == "log":
-        ymin = float(s.y.min())
-        span = float(np.ptp(s.y)) or max(abs(ymin), 1.0)
-        grid = np.linspace(-2.0 * math.log(10), 2.0 * math.log(10), 41)  # log g, g in [1e-2, 1e2]
-
-        def to_shape(p: float) -> float:
-            return ymin - span * math.exp(p)  # phi = min(y) - span * g
-    else:
-        if (s.y <= 0).any():
-            i = int(np.flatnonzero(s.y <= 0)[0])
-            raise ValueError(
-                f"model='power' needs values > 0: unit {s.labels[s.uid[i]]!r} has the value "
-                f"{float(s.y[i])!r} at time {float(s.t[i])!r}; use model='linear' or "
-                "'exponential'"
-            )
-        grid = np.linspace(-6.0, 6.0, 61)
-
-        def to_shape(p: float) -> float:
-            return float(p)
-    vals = np.array([_profile_negll(kind, to_shape(p), s) for p in grid])
-    if not np.isfinite(vals).any():
-        raise ValueError(f"no shape of the {kind!r} transform gives a finite likelihood")
-    i = int(np.nanargmin(vals))
-    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-    res = scipy.optimize.minimize_scalar(
-        lambda p: _profile_negll(kind, to_shape(p), s), bounds=(lo, hi), method="bounded",
-        options={"xatol": 1e-6},
-    )
-    p = float(res.x) if res.fun <= vals[i] else float(grid[i])
-    at_bound = i in (0, grid.size - 1)
-    return to_shape(p), at_bound
-
-
 # --------------------------------------------------------------------------------------------
 # fleet prior
 # --------------------------------------------------------------------------------------------
@@ -167,7 +99,7 @@ class FleetPrior:
 
     Attributes
     ----------
-    model : {"linear", "exponential", "power"}
+    model : {"linear", "exponential", "power", "saturating"}
         Model name (see the module Overview).
     transform : Transform
         :math:`h`, with the fitted or given shape.
@@ -196,6 +128,9 @@ class FleetPrior:
         Latest reading time of the fleet [time unit] (sets default forecast horizons).
     dt_median : float
         Median interval between readings [time unit] (sets default forecast steps).
+    n_fit : int, optional
+        Number of units fitted, when :attr:`units` is not kept (leave-one-out priors of
+        :meth:`FleetFits.prior` on large fleets).
     """
 
     model: str
@@ -211,6 +146,7 @@ class FleetPrior:
     shape_at_bound: bool = False
     t_max: float = 1.0
     dt_median: float = 1.0
+    n_fit: int | None = None
 
     def __post_init__(self) -> None:
         check_choice("model", self.model, MODELS)
@@ -236,6 +172,7 @@ class FleetPrior:
         *,
         model: str = "linear",
         shape: float = 0.0,
+        offset: float = 0.0,
         measurement_std: float | None = None,
         threshold: float | None = None,
         t_max: float = 1.0,
@@ -243,12 +180,13 @@ class FleetPrior:
     ) -> FleetPrior:
         """A prior given directly (no fleet): for tests, or expert knowledge.
 
-        ``measurement_std`` defaults to ``noise_std`` (exact for the linear model).
+        ``measurement_std`` defaults to ``noise_std`` (exact for the linear model);
+        ``offset`` is the shifted power's :math:`c` (``model="power"`` only).
         """
         kind = _KIND[check_choice("model", model, MODELS)]
         return cls(
             model=model,
-            transform=Transform(kind, shape),
+            transform=Transform(kind, shape, offset),
             mean=np.asarray(mean, dtype=float),
             cov=np.asarray(cov, dtype=float),
             noise_std=noise_std,
@@ -263,7 +201,7 @@ class FleetPrior:
     @property
     def n_units(self) -> int:
         """Number of units the prior was fitted from."""
-        return len(self.units)
+        return len(self.units) if self.n_fit is None else int(self.n_fit)
 
     def threshold_z(self, threshold: float | None = None) -> float:
         """:math:`h(\\text{threshold})` [z]; ``threshold`` defaults to :attr:`threshold`."""
@@ -289,6 +227,175 @@ class FleetPrior:
                 f"{self.measurement_std:.3g} [value]; {self.n_units} units")
 
 
+# --------------------------------------------------------------------------------------------
+# per-unit fits with the sums of every leave-one-out prior
+# --------------------------------------------------------------------------------------------
+def _moments(k, c1, c2, rss, dof, inv, covariance: str, s2_fixed: float | None):
+    """Prior moments from the sums over ``k`` units, vectorised over leading axes.
+
+    ``c1`` (..., 2) and ``c2`` (..., 2, 2) are sums of centred coefficients and their outer
+    products, ``inv`` (..., 3) the summed (X'X)^-1 entries (00, 01, 11); returns the centred
+    mean, the covariance and the residual variance."""
+    k = np.asarray(k, dtype=float)
+    m = c1 / k[..., None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        S = (c2 - k[..., None, None] * m[..., :, None] * m[..., None, :]) / (k - 1.0)[..., None,
+                                                                                       None]
+        s2 = np.asarray(rss / dof if s2_fixed is None else np.full(np.shape(k), s2_fixed))
+    if covariance == "moments":
+        avg = inv / k[..., None]
+        E = np.stack([np.stack([avg[..., 0], avg[..., 1]], -1),
+                      np.stack([avg[..., 1], avg[..., 2]], -1)], -2)
+        S = S - s2[..., None, None] * E  # E[S] = Sigma + sigma^2 mean (X'X)^-1
+        w, V = np.linalg.eigh(0.5 * (S + np.swapaxes(S, -1, -2)))
+        S = (V * np.clip(w, 0.0, None)[..., None, :]) @ np.swapaxes(V, -1, -2)
+    return m, 0.5 * (S + np.swapaxes(S, -1, -2)), s2
+
+
+@dataclass(frozen=True, eq=False)
+class FleetFits:
+    """Per-unit least-squares fits of a fleet under one transform (O(readings) to build).
+
+    :meth:`prior` gives the fleet prior of any subset that leaves units out by *downdating*
+    the fleet sums (subtracting the left-out units' terms), exact and O(1) per unit, and
+    :meth:`loo_moments` every leave-one-out prior at once; no refit from scratch.
+    """
+
+    model: str
+    transform: Transform
+    covariance: str
+    threshold: float | None
+    shape_at_bound: bool
+    labels: tuple
+    coef: np.ndarray  # (U, 2) intercept, slope
+    rss: np.ndarray  # (U,) residual sum of squares [z^2]
+    n: np.ndarray  # (U,) readings
+    inv: np.ndarray  # (U, 3) (X'X)^-1 entries 00, 01, 11
+    ry2: np.ndarray  # (U,) squared value residuals about the fitted path [value^2]
+    center: np.ndarray  # (2,) mean coefficients (sums are of centred coefficients)
+    meas_fallback: float  # delta-method value sd per unit sd in z
+    t_max: float
+    dt_median: float
+    noise_std: float | None = None
+
+    def _sums(self, keep: np.ndarray):
+        c = self.coef[keep] - self.center
+        return (int(keep.sum()), c.sum(0), c.T @ c, float(self.rss[keep].sum()),
+                int((self.n[keep] - 2).sum()), self.inv[keep].sum(0),
+                float(self.ry2[keep].sum()))
+
+    def _s2_fixed(self) -> float | None:
+        return None if self.noise_std is None else self.noise_std**2
+
+    def prior(self, exclude=(), *, unit_params: bool = False) -> FleetPrior:
+        """The prior fitted from every unit except the indices in ``exclude``."""
+        keep = np.ones(len(self.labels), dtype=bool)
+        keep[np.asarray(exclude, dtype=int)] = False
+        k, c1, c2, rss, dof, inv, ry2 = self._sums(keep)
+        if k < 2:
+            raise ValueError(f"a fleet prior needs at least 2 units: {k} left")
+        if self.noise_std is None and dof == 0:
+            raise ValueError(
+                "every training unit has exactly 2 readings: the residual noise cannot be "
+                "estimated; pass noise_std= (the measurement noise in the transformed unit)")
+        m, S, s2 = _moments(k, c1, c2, rss, max(dof, 1), inv, self.covariance,
+                            self._s2_fixed())
+        s2 = float(s2)
+        if not s2 > 0:
+            raise ValueError("the residual variance is 0 (every path is exactly linear in the "
+                             "transformed space): pass noise_std= explicitly")
+        if dof > 0 and np.isfinite(ry2) and ry2 > 0:
+            meas = math.sqrt(ry2 / dof)
+        else:  # delta method: sd(y) ~ sigma * dh^-1/dz
+            meas = math.sqrt(s2) * self.meas_fallback
+        labels = tuple(lab for lab, kp in zip(self.labels, keep, strict=True) if kp)
+        params = pd.DataFrame({
+            "unit": list(labels), "n": self.n[keep], "intercept": self.coef[keep, 0],
+            "slope": self.coef[keep, 1], "rss": self.rss[keep]}) if unit_params else \
+            pd.DataFrame()
+        return FleetPrior(
+            model=self.model, transform=self.transform, mean=m + self.center, cov=S,
+            noise_std=math.sqrt(s2), measurement_std=meas,
+            units=labels if unit_params else (), unit_params=params,
+            threshold=self.threshold, covariance=self.covariance,
+            shape_at_bound=self.shape_at_bound, t_max=self.t_max, dt_median=self.dt_median,
+            n_fit=None if unit_params else k)
+
+    def loo_moments(self, keep: np.ndarray | None = None):
+        """For every unit ``j`` in ``keep``: the prior of the *other* ``keep`` units.
+
+        Returns ``mean (U, 2)``, ``cov (U, 2, 2)``, ``s2 (U,)`` (NaN rows outside ``keep``).
+        """
+        keep = np.ones(len(self.labels), bool) if keep is None else np.asarray(keep, bool)
+        k, c1, c2, rss, dof, inv, _ = self._sums(keep)
+        c = self.coef - self.center
+        m, S, s2 = _moments(np.full(c.shape[0], k - 1), c1 - c,
+                            c2 - c[:, :, None] * c[:, None, :], rss - self.rss,
+                            np.maximum(dof - (self.n - 2), 1), inv - self.inv,
+                            self.covariance, self._s2_fixed())
+        m = m + self.center
+        m[~keep], S[~keep], s2 = np.nan, np.nan, np.where(keep, s2, np.nan)
+        return m, S, s2
+
+
+def fleet_fits(
+    s: Stack,
+    *,
+    model: str = "linear",
+    threshold: float | None = None,
+    shape: float | None = None,
+    transform: Transform | None = None,
+    covariance: str = "sample",
+    noise_std: float | None = None,
+) -> FleetFits:
+    """Per-unit fits of the readings ``s`` (each unit >= 2 readings, times >= 0).
+
+    The transform is ``transform`` if given, else ``shape`` (see :func:`fit_fleet_prior`),
+    else the profile-likelihood shape of ``s`` (:func:`~wearfilter.fleet.shapes.
+    profile_shape`).  O(readings) time and memory.
+    """
+    model = check_choice("model", model, MODELS)
+    covariance = check_choice("covariance", covariance, ("sample", "moments"))
+    kind = _KIND[model]
+    at_bound = False
+    if transform is not None:
+        tr = transform
+    elif model == "linear":
+        if shape is not None:
+            raise ValueError(f"shape = {shape!r} is invalid for model='linear': expected None")
+        tr = Transform()
+    elif shape is None:
+        tr, at_bound = profile_shape(kind, s, threshold)
+        if at_bound:
+            warnings.warn(
+                f"fit_fleet_prior: the {model} shape ended at its search bound "
+                f"({tr.describe()}); the data may be better described by another model",
+                FleetWarning, stacklevel=3)
+    else:
+        tr = Transform(kind, check_finite("shape", shape))
+    bad = ~tr.valid(s.y)
+    if bad.any():
+        tr.check(s.y[bad][:1], f"unit {s.labels[int(s.uid[np.flatnonzero(bad)[0]])]!r}")
+    z = tr.forward(s.y)
+    fit = _ols_by_unit(s, z)
+    n = s.counts.astype(float)
+    inv = np.column_stack([1.0 / n + fit.tmean**2 / fit.stt, -fit.tmean / fit.stt,
+                           1.0 / fit.stt])
+    fitted = tr.inverse(fit.intercept[s.uid] + fit.slope[s.uid] * s.t)
+    ry2 = np.bincount(s.uid, (s.y - fitted) ** 2, s.n_units)
+    coef = np.column_stack([fit.intercept, fit.slope])
+    same = s.uid[1:] == s.uid[:-1]
+    diffs = np.diff(s.t)[same]
+    return FleetFits(
+        model=model, transform=tr, covariance=covariance, threshold=threshold,
+        shape_at_bound=at_bound, labels=s.labels, coef=coef, rss=fit.rss, n=s.counts,
+        inv=inv, ry2=ry2, center=coef.mean(0),
+        meas_fallback=float(np.median(np.abs(tr.inverse_derivative(z)))),
+        t_max=float(max(s.t.max(), np.finfo(float).tiny)),
+        dt_median=float(np.median(diffs)) if diffs.size else 1.0,
+        noise_std=None if noise_std is None else check_positive("noise_std", noise_std))
+
+
 def fit_fleet_prior(
     data: DegradationData,
     *,
@@ -305,15 +412,18 @@ def fit_fleet_prior(
     data : DegradationData
         The training units (at least 2, each with at least 2 readings, times >= 0 measured
         from the start of life; irregular times are fine).  Pass the *other* units for a
-        leave-one-unit-out forecast (``data.leave_one_out(label)[0]``).
-    model : {"linear", "exponential", "power"}
+        leave-one-unit-out forecast (or use :meth:`FleetFits.prior` with ``exclude``, which
+        downdates instead of refitting).
+    model : {"linear", "exponential", "power", "saturating"}
         The path model (transform), see the module Overview.
     threshold : float, optional
-        Failure threshold [value unit] stored on the prior (default ``data.threshold``).
+        Failure threshold [value unit] stored on the prior (default ``data.threshold``);
+        the asymptote of ``saturating`` is kept above it.
     shape : float, optional
         Fix the transform's shape (offset :math:`\\varphi` [value unit] for
-        ``exponential``, :math:`\\lambda` [-] for ``power``) instead of the profile-likelihood
-        estimate.  Not allowed for ``linear``.
+        ``exponential``, :math:`\\lambda` [-] for ``power``, the asymptote :math:`D` [value
+        unit] for ``saturating``) instead of the profile-likelihood estimate.  Not allowed
+        for ``linear``.
     covariance : {"sample", "moments"}
         ``sample``: sample covariance of the per-unit estimates (MATLAB PdM toolbox).
         ``moments``: minus the average estimation covariance :math:`\\sigma^2 (X_i^T
@@ -331,97 +441,16 @@ def fit_fleet_prior(
     ------
     ValueError
         Unknown ``model``/``covariance``, fewer than 2 units, a unit with 1 reading, a
-        negative time, values outside the transform's domain (e.g. ``power`` with a value
-        <= 0), or no residual degrees of freedom without ``noise_std``.
+        negative time, values outside the transform's domain, or no residual degrees of
+        freedom without ``noise_std``.
 
     Warns
     -----
     FleetWarning
         If the profile-likelihood shape ends at its search bound.
     """
-    model = check_choice("model", model, MODELS)
-    covariance = check_choice("covariance", covariance, ("sample", "moments"))
     data = check_fleet(data)
     thr = data.threshold if threshold is None else check_finite("threshold", threshold)
-    s = _stack(data)
-    kind = _KIND[model]
-    at_bound = False
-    if model == "linear":
-        if shape is not None:
-            raise ValueError(f"shape = {shape!r} is invalid for model='linear': expected None")
-        tr = Transform()
-    elif shape is None:
-        sh, at_bound = _profile_shape(kind, s)
-        tr = Transform(kind, sh)
-        if at_bound:
-            warnings.warn(
-                f"fit_fleet_prior: the {model} shape ended at its search bound "
-                f"({tr.describe()}); the data may be better described by another model",
-                FleetWarning, stacklevel=2,
-            )
-    else:
-        tr = Transform(kind, check_finite("shape", shape))
-    for lab, _, y in data:
-        tr.check(y, f"unit {lab!r}")
-    z = tr.forward(s.y)
-    fit = _ols_by_unit(s, z)
-    coef = np.column_stack([fit.intercept, fit.slope])
-    mu = coef.mean(axis=0)
-    S = np.atleast_2d(np.cov(coef.T, ddof=1))
-    dof = int(np.sum(s.counts - 2))
-    if noise_std is None:
-        if dof == 0:
-            raise ValueError(
-                "every training unit has exactly 2 readings: the residual noise cannot be "
-                "estimated; pass noise_std= (the measurement noise in the transformed unit)"
-            )
-        s2 = float(fit.rss.sum()) / dof
-        if not s2 > 0:
-            raise ValueError(
-                "the residual variance is 0 (every path is exactly linear in the transformed "
-                "space): pass noise_std= explicitly"
-            )
-    else:
-        s2 = check_positive("noise_std", noise_std) ** 2
-    if covariance == "moments":
-        n = s.counts.astype(float)
-        # (X'X)^-1 of unit i with centred times: [[1/n + tm^2/stt, -tm/stt], [., 1/stt]]
-        inv = np.zeros((n.size, 2, 2))
-        inv[:, 0, 0] = 1.0 / n + fit.tmean**2 / fit.stt
-        inv[:, 0, 1] = inv[:, 1, 0] = -fit.tmean / fit.stt
-        inv[:, 1, 1] = 1.0 / fit.stt
-        S = S - s2 * inv.mean(axis=0)  # E[S] = Sigma + sigma^2 mean (X'X)^-1
-        w, V = np.linalg.eigh(0.5 * (S + S.T))
-        S = (V * np.clip(w, 0.0, None)) @ V.T
-    S = 0.5 * (S + S.T)
-    fitted = tr.inverse(fit.intercept[s.uid] + fit.slope[s.uid] * s.t)
-    r_y = s.y - fitted
-    if dof > 0 and np.all(np.isfinite(r_y)) and np.sum(r_y**2) > 0:
-        meas = math.sqrt(float(np.sum(r_y**2)) / dof)
-    else:  # delta method: sd(y) ~ sigma * dh^-1/dz
-        meas = math.sqrt(s2) * float(np.median(np.abs(tr.inverse_derivative(z))))
-    params = pd.DataFrame({
-        "unit": list(s.labels),
-        "n": s.counts,
-        "intercept": fit.intercept,
-        "slope": fit.slope,
-        "rss": fit.rss,
-        "t_last": [float(t[-1]) for _, t, _ in data],
-        "y_last": [float(y[-1]) for _, _, y in data],
-    })
-    diffs = np.concatenate([np.diff(t) for _, t, _ in data])
-    return FleetPrior(
-        model=model,
-        transform=tr,
-        mean=mu,
-        cov=S,
-        noise_std=math.sqrt(s2),
-        measurement_std=meas,
-        units=s.labels,
-        unit_params=params,
-        threshold=thr,
-        covariance=covariance,
-        shape_at_bound=at_bound,
-        t_max=float(max(s.t.max(), np.finfo(float).tiny)),
-        dt_median=float(np.median(diffs)),
-    )
+    fits = fleet_fits(_stack(data), model=model, threshold=thr, shape=shape,
+                      covariance=covariance, noise_std=noise_std)
+    return fits.prior(unit_params=True)
