@@ -49,11 +49,7 @@ The recommended import is::
 
 from __future__ import annotations
 
-import csv
-import io
-import math
 import os
-import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
@@ -87,10 +83,15 @@ class DegradationData:
     paths : mapping of label -> (times, values)
         For each unit, 1-D arrays of equal length ``>= 1``: ``times`` strictly increasing
         [time unit of the data] and ``values`` [value unit].  Labels are converted to ``str``.
+        With covariates, ``(times, values, covariates)`` with ``covariates`` of shape
+        ``(n, k)`` (or ``(n,)`` for one): the covariates at each reading (constant or varying
+        with time).
     threshold : float, optional
         Failure threshold [value unit]; needed by the failure and censoring methods.
     source : str, optional
         Where the data came from (file path), for messages and ``repr``.
+    covariate_names : sequence of str
+        Names of the ``k`` covariate columns (e.g. ``("temp_C",)``); empty: none.
 
     Notes
     -----
@@ -99,14 +100,16 @@ class DegradationData:
     :meth:`leave_one_out` return new objects.  Equality compares labels, readings, threshold.
     """
 
-    __slots__ = ("_labels", "_times", "_values", "_index", "_threshold", "_source")
+    __slots__ = ("_labels", "_times", "_values", "_index", "_threshold", "_source", "_covs",
+                 "_cov_names")
 
     def __init__(
         self,
-        paths: Mapping[object, tuple[object, object]],
+        paths: Mapping[object, tuple],
         *,
         threshold: float | None = None,
         source: str | None = None,
+        covariate_names: Sequence[str] = (),
     ) -> None:
         src = f"{source}: " if source else ""
         if not isinstance(paths, Mapping) or len(paths) == 0:
@@ -114,6 +117,8 @@ class DegradationData:
         labels: list[str] = []
         times: list[np.ndarray] = []
         values: list[np.ndarray] = []
+        covs: list[np.ndarray] = []
+        names = tuple(str(c) for c in covariate_names)
         for raw, path in paths.items():
             lab = _label(raw)
             if not lab:
@@ -121,9 +126,13 @@ class DegradationData:
             if lab in labels:
                 raise ValueError(f"{src}unit {lab!r} appears twice: expected distinct labels")
             try:
-                t_raw, v_raw = path
+                t_raw, v_raw, *c_raw = path
             except (TypeError, ValueError):
                 raise TypeError(f"{src}unit {lab!r}: expected a (times, values) pair") from None
+            if len(c_raw) != (1 if names else 0):
+                raise ValueError(
+                    f"{src}unit {lab!r} has {len(c_raw)} covariate arrays: expected "
+                    f"{'(times, values, covariates)' if names else '(times, values)'}")
             t = np.array(t_raw, dtype=float)
             v = np.array(v_raw, dtype=float)
             if t.ndim != 1 or v.shape != t.shape or t.size == 0:
@@ -146,6 +155,14 @@ class DegradationData:
                     f"{src}unit {lab!r}: time {kind} from {t[i]!r} (reading {i}) to "
                     f"{t[i + 1]!r} (reading {i + 1}): expected strictly increasing times"
                 )
+            if names:
+                c = np.array(c_raw[0], dtype=float).reshape(t.size, -1)
+                if c.shape[1] != len(names) or not np.all(np.isfinite(c)):
+                    raise ValueError(
+                        f"{src}unit {lab!r} has covariates of shape {c.shape}: expected "
+                        f"({t.size}, {len(names)}) finite numbers for {list(names)}")
+                c.setflags(write=False)
+                covs.append(c)
             t.setflags(write=False)
             v.setflags(write=False)
             labels.append(lab)
@@ -158,6 +175,8 @@ class DegradationData:
         self._set("_index", {lab: i for i, lab in enumerate(labels)})
         self._set("_threshold", thr)
         self._set("_source", None if source is None else str(source))
+        self._set("_covs", tuple(covs) if names else None)
+        self._set("_cov_names", names)
 
     def _set(self, name: str, value: object) -> None:
         object.__setattr__(self, name, value)
@@ -201,13 +220,28 @@ class DegradationData:
     def with_threshold(self, threshold: float | None) -> DegradationData:
         """The same paths with another failure threshold [value unit]."""
         return DegradationData(self._paths(self._labels), threshold=threshold,
-                               source=self._source)
+                               source=self._source, covariate_names=self._cov_names)
 
     def subset(self, labels: Sequence[object]) -> DegradationData:
         """A new data set holding only ``labels`` (in the order given)."""
         labs = [self._key(lab) for lab in labels]
         return DegradationData(self._paths(labs), threshold=self._threshold,
-                               source=self._source)
+                               source=self._source, covariate_names=self._cov_names)
+
+    def drop_short(self, min_readings: int) -> tuple[DegradationData, list[str]]:
+        """The units with at least ``min_readings`` readings, and the labels left out."""
+        if isinstance(min_readings, bool) or int(min_readings) != min_readings or \
+                min_readings < 1:
+            raise ValueError(f"min_readings = {min_readings!r} is invalid: expected an "
+                             "integer >= 1")
+        short = [u for u, t in zip(self._labels, self._times, strict=True)
+                 if t.size < min_readings]
+        if not short:
+            return self, []
+        if len(short) == len(self._labels):
+            raise ValueError(f"every unit has fewer than min_readings = {min_readings} "
+                             "readings: nothing left to study")
+        return self.subset([u for u in self._labels if u not in set(short)]), short
 
     def leave_one_out(self, label: object) -> tuple[DegradationData, DegradationData]:
         """Split off one unit for validation.
@@ -239,8 +273,12 @@ class DegradationData:
         train = [u for u in self._labels if u != lab]
         return self.subset(train), self.subset([lab])
 
-    def _paths(self, labels: Sequence[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        return {u: (self._times[self._index[u]], self._values[self._index[u]]) for u in labels}
+    def _paths(self, labels: Sequence[str]) -> dict[str, tuple]:
+        if self._covs is None:
+            return {u: (self._times[self._index[u]], self._values[self._index[u]])
+                    for u in labels}
+        return {u: (self._times[self._index[u]], self._values[self._index[u]],
+                    self._covs[self._index[u]]) for u in labels}
 
     def _key(self, label: object) -> str:
         lab = _label(label)
@@ -270,6 +308,17 @@ class DegradationData:
     def threshold(self) -> float | None:
         """Failure threshold [value unit], or None."""
         return self._threshold
+
+    @property
+    def covariate_names(self) -> tuple[str, ...]:
+        """Names of the covariates (empty tuple: none)."""
+        return self._cov_names
+
+    def covariates(self, label: object) -> np.ndarray:
+        """Covariates of one unit at each reading, ``(n, k)`` read-only [their units]."""
+        if self._covs is None:
+            raise ValueError("the data set has no covariates: load it with covariates=[...]")
+        return self._covs[self._index[self._key(label)]]
 
     @property
     def source(self) -> str | None:
@@ -311,11 +360,15 @@ class DegradationData:
     def frame(self) -> pd.DataFrame:
         """Tidy DataFrame (new each call): columns ``unit`` (str), ``time``, ``value``."""
         counts = [t.size for t in self._times]
-        return pd.DataFrame({
+        cols = {
             "unit": np.repeat(np.array(self._labels, dtype=object), counts),
             "time": np.concatenate(self._times),
             "value": np.concatenate(self._values),
-        })
+        }
+        if self._covs is not None:
+            c = np.concatenate(self._covs)
+            cols.update({n: c[:, j] for j, n in enumerate(self._cov_names)})
+        return pd.DataFrame(cols)
 
     @property
     def single_reading_units(self) -> list[str]:
@@ -402,6 +455,9 @@ class DegradationData:
         return (
             self._labels == other._labels
             and self._threshold == other._threshold
+            and self._cov_names == other._cov_names
+            and (self._covs is None or all(np.array_equal(a, b) for a, b in
+                                           zip(self._covs, other._covs, strict=True)))
             and all(np.array_equal(a, b) for a, b in zip(self._times, other._times, strict=True))
             and all(np.array_equal(a, b) for a, b in zip(self._values, other._values,
                                                            strict=True))
@@ -413,138 +469,6 @@ class DegradationData:
         src = f", source={self._source!r}" if self._source else ""
         return (f"DegradationData({self.n_units} units, {self.n_readings} readings, "
                 f"threshold={self._threshold!r}{src})")
-
-
-# ----------------------------------------------------------------------------------------------
-# CSV loader
-# ----------------------------------------------------------------------------------------------
-
-
-def _parse_number(text: str, what: str, line: int, where: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        shown = repr(text) if text.strip() else "an empty cell"
-        raise ValueError(
-            f"{where} line {line}: {what} is {shown}: expected a number"
-        ) from None
-    if not math.isfinite(x):
-        raise ValueError(f"{where} line {line}: {what} is {x!r}: expected a finite number")
-    return x
-
-
-def load_degradation_csv(
-    path: str | os.PathLike, *, threshold: float | None = None
-) -> DegradationData:
-    """Read a ``unit,time,value`` CSV file of degradation paths.
-
-    Parameters
-    ----------
-    path : str or path-like
-        CSV file (UTF-8, optional byte-order mark) with a header row naming at least the
-        columns ``unit``, ``time`` and ``value`` (any order, case-insensitive; extra columns
-        are ignored).  Blank lines are skipped.
-    threshold : float, optional
-        Failure threshold [value unit], stored on the result.
-
-    Returns
-    -------
-    DegradationData
-        Units in order of first appearance, labels as strings.
-
-    Raises
-    ------
-    FileNotFoundError
-        If ``path`` does not exist.
-    ValueError
-        Naming the file (and the line, 1-based, counting the header) if the file is empty,
-        cannot be decoded or parsed as CSV, lacks a required column, has a row with a missing,
-        non-numeric, NaN or infinite time or value, an empty unit label, or a time that repeats
-        or decreases within a unit.
-
-    Warns
-    -----
-    DegradationDataWarning
-        If some unit has a single reading.
-
-    Examples
-    --------
-    >>> data = load_degradation_csv("gaas_laser.csv", threshold=10.0)  # doctest: +SKIP
-    >>> data.failed_units  # doctest: +SKIP
-    ['101', '106', '110']
-    """
-    p = Path(path)
-    where = f"file {str(p)!r}"
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{where} is corrupt: cannot decode it as UTF-8 text ({exc})") from None
-    if "\x00" in text:
-        raise ValueError(f"{where} is corrupt: it contains NUL bytes (not a text CSV file)")
-    reader = csv.reader(io.StringIO(text, newline=""))
-    header: list[str] | None = None
-    header_line = 0
-    cols: dict[str, int] = {}
-    by_unit: dict[str, tuple[list[float], list[float], list[int]]] = {}
-    try:
-        for row in reader:
-            line = reader.line_num
-            if not any(cell.strip() for cell in row):
-                continue  # blank line
-            if header is None:
-                header = [c.strip().lower() for c in row]
-                header_line = line
-                for c in REQUIRED_COLUMNS:
-                    if c not in header:
-                        raise ValueError(
-                            f"{where} is missing required column {c!r}: expected a header "
-                            f"with {', '.join(REQUIRED_COLUMNS)}; found {row!r} on line {line}"
-                        )
-                    if header.count(c) > 1:
-                        raise ValueError(f"{where} line {line}: column {c!r} appears twice")
-                cols = {c: header.index(c) for c in REQUIRED_COLUMNS}
-                continue
-            if len(row) != len(header):
-                raise ValueError(
-                    f"{where} line {line}: {len(row)} fields, expected {len(header)} "
-                    f"(as in the header on line {header_line})"
-                )
-            unit = row[cols["unit"]].strip()
-            if not unit:
-                raise ValueError(f"{where} line {line}: unit is empty: expected a unit label")
-            t = _parse_number(row[cols["time"]], "time", line, where)
-            v = _parse_number(row[cols["value"]], "value", line, where)
-            ts, vs, lines = by_unit.setdefault(unit, ([], [], []))
-            if ts and t <= ts[-1]:
-                kind = "repeats" if t == ts[-1] else "decreases"
-                raise ValueError(
-                    f"{where} line {line}: time {kind} within unit {unit!r} ({ts[-1]!r} on line "
-                    f"{lines[-1]}, then {t!r}): expected strictly increasing times within a unit"
-                    + ("; duplicate readings are not allowed" if kind == "repeats" else "")
-                )
-            ts.append(t)
-            vs.append(v)
-            lines.append(line)
-    except csv.Error as exc:
-        raise ValueError(f"{where} is corrupt: CSV parse error near line "
-                         f"{reader.line_num}: {exc}") from None
-    if header is None:
-        raise ValueError(f"{where} is empty: expected a header 'unit,time,value' and data rows")
-    if not by_unit:
-        raise ValueError(f"{where} has a header but no data rows: expected at least one unit")
-    data = DegradationData(
-        {u: (ts, vs) for u, (ts, vs, _) in by_unit.items()},
-        threshold=threshold,
-        source=str(p),
-    )
-    single = data.single_reading_units
-    if single:
-        warnings.warn(
-            f"{where}: {len(single)} unit(s) with a single reading: {single[:10]}",
-            DegradationDataWarning,
-            stacklevel=2,
-        )
-    return data
 
 
 def real_data_dir(data_dir: str | os.PathLike | None = None) -> Path | None:
@@ -566,3 +490,6 @@ def real_data_dir(data_dir: str | os.PathLike | None = None) -> Path | None:
         if c.is_dir():
             return c
     return None
+
+
+from wearfilter.fleet.csvio import load_degradation_csv  # noqa: E402  (needs DegradationData)
