@@ -89,10 +89,10 @@ def stack_arrays(labels, times, values) -> Stack:
 
 
 @numba.njit(cache=True, nogil=True)
-def _logliks(t, z, r, starts, mu0, mu1, p00_0, p01_0, p11_0, ql2, qr2, out):  # pragma: no cover
+def _logliks(t, z, r, starts, mu, P, ql2, qr2, out):  # pragma: no cover
     for u in range(starts.size - 1):
-        x0, x1 = mu0, mu1
-        p00, p01, p11 = p00_0, p01_0, p11_0
+        x0, x1 = mu[u, 0], mu[u, 1]
+        p00, p01, p11 = P[u, 0, 0], P[u, 0, 1], P[u, 1, 1]
         tp = 0.0
         ll = 0.0
         for k in range(starts[u], starts[u + 1]):
@@ -128,8 +128,8 @@ def path_logliks(t: np.ndarray, z: np.ndarray, meas_var: np.ndarray, starts: np.
         measurement variance of each reading [z^2], unit after unit.
     starts : (U + 1,) ndarray of int
         Offsets of each unit's readings (:attr:`Stack.starts`).
-    mean, cov : (2,), (2, 2) ndarray
-        Prior of (level, rate) at ``t = 0``.
+    mean, cov : (2,), (2, 2) ndarray, or (U, 2), (U, 2, 2)
+        Prior of (level, rate) at ``t = 0``: one for every unit, or one per unit.
     level_noise, rate_noise : float
         Process noise scales [z/sqrt(T)], [z/T^1.5].
 
@@ -138,9 +138,11 @@ def path_logliks(t: np.ndarray, z: np.ndarray, meas_var: np.ndarray, starts: np.
     (U,) ndarray
         Log-likelihood of each unit (``-inf`` where a variance is not positive).
     """
-    out = np.empty(len(starts) - 1)
+    U = len(starts) - 1
+    out = np.empty(U)
+    mu = np.ascontiguousarray(np.broadcast_to(np.asarray(mean, dtype=float), (U, 2)))
+    P = np.ascontiguousarray(np.broadcast_to(np.asarray(cov, dtype=float), (U, 2, 2)))
     return _logliks(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(z, dtype=float),
                     np.ascontiguousarray(meas_var, dtype=float),
-                    np.ascontiguousarray(starts, dtype=np.int64), float(mean[0]),
-                    float(mean[1]), float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1]),
+                    np.ascontiguousarray(starts, dtype=np.int64), mu, P,
                     float(level_noise) ** 2, float(rate_noise) ** 2, out)
