@@ -237,8 +237,18 @@ def _data_source(args: argparse.Namespace, data_path: Path):
 
     if args.threshold is None:
         raise UsageError("--threshold is required with --data (failure level of the value)")
-    data = load_degradation_csv(data_path, threshold=args.threshold)
-    return DataSource(data, threshold=args.threshold, model=args.model)
+    covs = list(args.covariates or [])
+    for opt, names in (("--arrhenius", args.arrhenius), ("--log-covariates", args.log_covariates)):
+        for n in names or []:
+            if n not in covs:
+                raise UsageError(f"{opt} {n}: name it with --covariates too (covariates are "
+                                 f"{covs or 'none'})")
+    forms = tuple("arrhenius" if c in (args.arrhenius or []) else
+                  "log" if c in (args.log_covariates or []) else "linear" for c in covs)
+    data = load_degradation_csv(data_path, threshold=args.threshold, covariates=covs,
+                                warn=False)
+    return DataSource(data, threshold=args.threshold, model=args.model, covariates=tuple(covs),
+                      covariate_forms=forms, min_readings=args.min_readings)
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
@@ -392,7 +402,7 @@ def _add_study(sub) -> None:
     s.add_argument("--seed", type=_int(0), default=0, help="root seed")
     s.add_argument("--methods", nargs="+", default=None,
                    help="methods (default: dxs_mc dxs_stroke kf ukf pf for simulated runs, "
-                   "kf pf baseline with --data; also ekf)")
+                   "kf pf baseline similarity mixed_effects with --data; also ekf, ukf)")
     s.add_argument("--workers", type=_int(1), default=None,
                    help="worker processes (default: all cores)")
     s.add_argument("--out", default=None, help="output folder (default: "
@@ -423,8 +433,23 @@ def _add_study(sub) -> None:
                    "CSV) instead of simulated runs")
     s.add_argument("--threshold", type=_float(), default=None,
                    help="failure level with --data")
-    s.add_argument("--model", default="linear", choices=("linear", "exponential", "power"),
-                   help="degradation path model with --data (power = Paris-type growth)")
+    s.add_argument("--model", default="linear",
+                   choices=("linear", "exponential", "power", "saturating", "auto"),
+                   help="degradation path model with --data (power = Paris-type growth, "
+                   "shifted through the origin for paths from 0; saturating = levels off at an "
+                   "asymptote; auto = the best by leave-one-unit-out predictive score on the "
+                   "training units)")
+    s.add_argument("--covariates", nargs="+", default=None, metavar="NAME",
+                   help="extra numeric CSV columns entering the degradation rate with --data "
+                   "(log-linear acceleration; constant per unit or varying with time)")
+    s.add_argument("--arrhenius", nargs="+", default=None, metavar="NAME",
+                   help="covariates that are temperatures in deg C (Arrhenius: log rate "
+                   "linear in 1/kT)")
+    s.add_argument("--log-covariates", nargs="+", default=None, metavar="NAME",
+                   help="covariates entering as log(x) (a power law in x, e.g. a load)")
+    s.add_argument("--min-readings", type=_int(2), default=2, metavar="N",
+                   help="with --data, units with fewer readings are left out (with a warning "
+                   "naming them; default 2)")
     s.set_defaults(func=_cmd_study)
 
 

@@ -161,11 +161,17 @@ def method_dxs_stroke(ctx: MethodContext) -> list:
 def method_baseline(ctx: MethodContext) -> list:
     """Gebraeel-style Bayesian random-coefficient RUL with the fold's fleet prior."""
     from wearfilter.fleet import baseline_rul
+    from wearfilter.fleet.mixed import rescale_rul
 
     c = ctx.case
-    return [baseline_rul(c.prior, c.t[:k], c.y[:k], t_now=float(c.t[k - 1]),
-                         n_samples=int(ctx.settings["n_samples"]),
-                         horizon=c.n_steps * c.step, rng=ctx.rng) for k in c.steps]
+    out = []
+    for k in c.steps:  # on the model's time axis; RUL back in the data's time
+        a = float(c.accel[k - 1])
+        out.append(rescale_rul(baseline_rul(
+            c.prior, c.tau[:k], c.y[:k], t_now=float(c.tau[k - 1]),
+            n_samples=int(ctx.settings["n_samples"]), horizon=c.n_steps * c.step * a,
+            rng=ctx.rng), 1.0 / a))
+    return out
 
 
 register_method("dxs_mc", method_dxs_mc, {"a": 0.05, "n_samples": 1000, "mc_samples": 500},

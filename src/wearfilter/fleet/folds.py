@@ -48,6 +48,7 @@ import numpy as np
 
 from wearfilter.fleet.covariates import CovariateModel, effective_times, fit_covariates
 from wearfilter.fleet.data import DegradationData
+from wearfilter.fleet.mixed import SimilarityLibrary, fit_mixed_effects
 from wearfilter.fleet.noise import FilterNoise, fit_filter_noise, no_process_noise
 from wearfilter.fleet.priors import FleetFits, FleetPrior, fleet_fits
 from wearfilter.fleet.shapes import profile_shape, subsample
@@ -171,6 +172,7 @@ class FoldPlan:
         self.group_of = np.arange(U) % k
         self.groups = [self._fit_group(np.flatnonzero(self.group_of == g), shape)
                        for g in range(k)]
+        self._cache: dict = {}
 
     # ------------------------------------------------------------------ fitting
     def _fit_group(self, members: np.ndarray, shape: float | None) -> GroupFit:
@@ -243,6 +245,67 @@ class FoldPlan:
         one = Stack((self.labels[i],), t, s.y[lo:hi], np.array([t.size]),
                     np.zeros(t.size, dtype=int))
         return effective_times(one, accel), accel
+
+    def _tau(self, g: GroupFit) -> np.ndarray:
+        s = self.stack
+        return s.t if g.covariates is None else effective_times(s, g.covariates.acceleration(
+            self.x))
+
+    def _train_mask(self, g: GroupFit) -> np.ndarray:
+        m = g.fit_index >= 0
+        m[g.members] = False
+        return m
+
+    def mixed_prior(self, i: int) -> FleetPrior:
+        """Maximum-likelihood mixed-effects prior of unit ``i``'s group (fitted on the units
+        outside it; :func:`~wearfilter.fleet.mixed.fit_mixed_effects`), cached."""
+        gi = int(self.group_of[i])
+        key = ("mixed", gi)
+        if key not in self._cache:
+            g = self.groups[gi]
+            train = self._train_mask(g)
+            start = g.fits.prior(exclude=np.flatnonzero(~train[g.fit_index >= 0]))
+            s = self.stack.with_times(self._tau(g)).select(train)
+            self._cache[key] = fit_mixed_effects(s, start)
+        return self._cache[key]
+
+    def similarity_library(self, i: int) -> tuple[SimilarityLibrary, int]:
+        """Library of unit ``i``'s group (every unit inside the group's transform) and the
+        index of unit ``i`` in it (-1 if absent), cached per group."""
+        gi = int(self.group_of[i])
+        key = ("similarity", gi)
+        if key not in self._cache:
+            g = self.groups[gi]
+            self._cache[key] = self._library(g)
+        return self._cache[key], int(self.groups[gi].fit_index[i])
+
+    def _library(self, g: GroupFit) -> SimilarityLibrary:
+        s = self.stack
+        tau = self._tau(g)
+        valid = g.fit_index >= 0
+        thr = self.threshold
+        life = np.full(s.n_units, np.inf)
+        hit = s.y >= thr if thr is not None else np.zeros(s.y.size, bool)
+        pos = np.where(hit, np.arange(s.y.size), s.y.size)
+        first = np.minimum.reduceat(pos, s.starts[:-1]) if s.y.size else pos
+        failed = first < s.starts[1:]
+        for u in np.flatnonzero(failed):  # interpolated failure on the model's time axis
+            k = first[u]
+            if k == s.starts[u]:
+                life[u] = tau[k]
+            else:
+                y0, y1 = s.y[k - 1], s.y[k]
+                life[u] = tau[k - 1] + (thr - y0) / (y1 - y0) * (tau[k] - tau[k - 1])
+        coef = g.fits.coef
+        prior = g.fits.prior()
+        zt = prior.threshold_z(thr) if thr is not None else np.inf
+        last = tau[s.starts[1:] - 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cross = np.where(coef[:, 1] > 0, (zt - coef[:, 0]) / coef[:, 1], np.inf)
+        cens = ~failed[valid]
+        life_v = life[valid]
+        life_v[cens] = np.maximum(cross[cens], last[valid][cens])
+        return SimilarityLibrary(coef, life_v, prior.noise_std)
 
     def summary(self) -> dict:
         """Chosen models per group, mean LOO scores, covariate coefficients (for reports)."""

@@ -1,0 +1,160 @@
+r"""Baselines beside Gebraeel's: a maximum-likelihood mixed-effects fit and trajectory
+similarity.
+
+Overview
+--------
+**Mixed-effects degradation model with Bayesian updating** (Lu & Meeker 1993): the
+random-coefficient model :math:`z_{ij} = \theta_{0i} + \theta_{1i} t_{ij} + e_{ij}`,
+:math:`\theta_i \sim N(\mu, \Sigma)`, :math:`e \sim N(0, \sigma^2)` is fitted to the
+training units by *maximum likelihood* of the marginal model
+(:func:`fit_mixed_effects`; the two-stage sample moments of the Gebraeel baseline are the
+starting point), then a unit's coefficients are updated by Bayes' rule with its readings and
+the RUL is the first passage of the noiseless path (:func:`~wearfilter.fleet.baseline_rul`
+with this prior).  Lu & Meeker estimate :math:`(\mu, \Sigma, \sigma)` the same way (their
+two-stage method approximates the ML fit); the update is that of the random-effects model.
+
+**Similarity-based (trajectory-matching) RUL** (Wang, Yu, Siegel & Lee 2008): every
+training unit :math:`j` is a library path, its fitted line :math:`\theta_{0j} +
+\theta_{1j} t` in the transformed value with its life :math:`L_j` (observed failure time, or
+for a censored unit the fitted crossing of the threshold, at least its last reading).  The
+unit's readings so far are matched to each path by the time shift :math:`\delta_j` that
+best aligns them, the mismatch :math:`D_j` is the residual sum of squares after the shift,
+
+.. math::
+
+    D_j = S_{zz} - 2\theta_{1j} S_{tz} + \theta_{1j}^2 S_{tt}, \qquad
+    \delta_j = (\bar z - \theta_{0j})/\theta_{1j} - \bar t,
+
+(centred sums of the unit's readings, O(1) per path), and the RUL forecast is the mixture of
+the library's :math:`L_j - (t_{now} + \delta_j)` with weights
+:math:`\exp(-D_j / (2 \nu \sigma^2))`, :math:`\nu = \max(n - 2, 1)` (the likelihood per
+residual degree of freedom, :math:`\sigma` the pooled residual sd): O(units) per forecast
+(:func:`similarity_rul`).
+
+The recommended import is::
+
+    from wearfilter.fleet.mixed import fit_mixed_effects, similarity_rul
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+
+from wearfilter.fleet.priors import FleetPrior
+from wearfilter.fleet.shapes import subsample
+from wearfilter.fleet.stack import Stack, path_logliks
+from wearfilter.prognostics import RULDistribution
+from wearfilter.util import check_positive
+
+__all__ = ["fit_mixed_effects", "SimilarityLibrary", "similarity_rul", "rescale_rul"]
+
+
+def fit_mixed_effects(s: Stack, start: FleetPrior) -> FleetPrior:
+    """Maximum-likelihood (mu, Sigma, sigma) of the random-coefficient model on ``s``.
+
+    Parameters
+    ----------
+    s : Stack
+        Training readings on the model's time axis (at most
+        :data:`~wearfilter.fleet.shapes.SHAPE_UNITS` units are used, evenly spread).
+    start : FleetPrior
+        Two-stage prior of the same units (transform, starting values).
+
+    Returns
+    -------
+    FleetPrior
+        The ML prior (same transform), ``covariance="sample"`` label kept.
+    """
+    s = subsample(s)
+    z = start.transform.forward(s.y)
+    sd = np.sqrt(np.maximum(np.diag(start.cov), 1e-300))
+    sd = np.where(sd > 0, sd, np.maximum(np.abs(start.mean), 1.0) * 1e-3)
+    mu0, s0 = start.mean.copy(), start.noise_std
+    starts = s.starts
+
+    def unpack(p: np.ndarray):
+        mu = mu0 + sd * p[:2]
+        L = np.array([[math.exp(p[2]), 0.0], [p[3], math.exp(p[4])]])
+        cov = (sd[:, None] * (L @ L.T)) * sd[None, :]
+        return mu, cov, s0 * math.exp(p[5])
+
+    def negll(p: np.ndarray) -> float:
+        mu, cov, sig = unpack(p)
+        v = path_logliks(s.t, z, np.full(z.size, sig * sig), starts, mu, cov).sum()
+        return -float(v) if np.isfinite(v) else 1e300
+
+    rho = start.cov[0, 1] / (sd[0] * sd[1]) if start.cov[0, 0] > 0 and start.cov[1, 1] > 0 \
+        else 0.0
+    rho = float(np.clip(rho, -0.95, 0.95))
+    p0 = np.array([0.0, 0.0, 0.0, rho, 0.5 * math.log(1 - rho * rho), 0.0])
+    res = scipy.optimize.minimize(negll, p0, method="Nelder-Mead",
+                                  options={"xatol": 1e-5, "fatol": 1e-7, "maxiter": 4000,
+                                           "maxfev": 6000})
+    p = res.x if res.fun <= negll(p0) else p0
+    mu, cov, sig = unpack(p)
+    return FleetPrior(model=start.model, transform=start.transform, mean=mu, cov=cov,
+                      noise_std=sig, measurement_std=start.measurement_std * sig / s0,
+                      units=(), unit_params=start.unit_params.iloc[:0],
+                      threshold=start.threshold, covariance="ml",
+                      shape_at_bound=start.shape_at_bound, t_max=start.t_max,
+                      dt_median=start.dt_median, n_fit=s.n_units)
+
+
+@dataclass(frozen=True, eq=False)
+class SimilarityLibrary:
+    """Library paths: fitted lines ``coef`` (M, 2) [z, z/T] and lives ``life`` (M,) [T]
+    (``inf``: never reaches the threshold), pooled residual sd ``sigma`` [z]."""
+
+    coef: np.ndarray
+    life: np.ndarray
+    sigma: float
+
+
+def similarity_rul(lib: SimilarityLibrary, t: np.ndarray, z: np.ndarray, *,
+                   exclude: int | None = None, horizon: float) -> RULDistribution:
+    """Similarity-based RUL of a unit with transformed readings ``z`` at times ``t``.
+
+    Parameters
+    ----------
+    lib : SimilarityLibrary
+        The training paths.
+    t, z : (n,) ndarray
+        The unit's readings so far [T], [z] (n >= 1; the last is "now").
+    exclude : int, optional
+        Library index of the unit itself (left out).
+    horizon : float
+        Forecast horizon [T]; later RULs are censored there.
+    """
+    H = check_positive("horizon", horizon)
+    t, z = np.asarray(t, float), np.asarray(z, float)
+    keep = np.ones(lib.life.size, dtype=bool)
+    if exclude is not None and exclude >= 0:
+        keep[exclude] = False
+    a, b = lib.coef[keep, 0], lib.coef[keep, 1]
+    life = lib.life[keep]
+    tm, zm = t.mean(), z.mean()
+    stt, stz = np.sum((t - tm) ** 2), np.sum((t - tm) * (z - zm))
+    szz = np.sum((z - zm) ** 2)
+    D = np.maximum(szz - 2.0 * b * stz + b * b * stt, 0.0)  # RSS after the best shift
+    nu = max(t.size - 2, 1)
+    logw = -0.5 * D / (nu * lib.sigma**2)
+    ok = b > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pos = np.where(ok, (zm - a) / b - tm + t[-1], -np.inf)  # matched "now" on path j
+    rul = np.where(ok, life - pos, np.inf)
+    rul = np.where(np.isnan(rul), np.inf, np.maximum(rul, 0.0))
+    w = np.exp(logw - logw.max())
+    return RULDistribution.from_samples(np.minimum(rul, np.inf), horizon=H, weights=w)
+
+
+def rescale_rul(d: RULDistribution, factor: float) -> RULDistribution:
+    """The same distribution with RUL and horizon multiplied by ``factor`` (> 0): from the
+    model's effective time to the data's time."""
+    f = check_positive("factor", factor)
+    if f == 1.0:
+        return d
+    return RULDistribution(d.samples * f, d.censored, d.horizon * f, d.weights)
