@@ -173,6 +173,9 @@ class FoldPlan:
         self.groups = [self._fit_group(np.flatnonzero(self.group_of == g), shape)
                        for g in range(k)]
         self._cache: dict = {}
+        for g in range(k):  # the baselines' fits, once here rather than in every worker
+            self.mixed_prior(int(np.flatnonzero(self.group_of == g)[0]))
+            self.similarity_library(int(np.flatnonzero(self.group_of == g)[0]))
 
     # ------------------------------------------------------------------ fitting
     def _fit_group(self, members: np.ndarray, shape: float | None) -> GroupFit:

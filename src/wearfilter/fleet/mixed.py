@@ -91,9 +91,9 @@ def fit_mixed_effects(s: Stack, start: FleetPrior) -> FleetPrior:
         else 0.0
     rho = float(np.clip(rho, -0.95, 0.95))
     p0 = np.array([0.0, 0.0, 0.0, rho, 0.5 * math.log(1 - rho * rho), 0.0])
-    res = scipy.optimize.minimize(negll, p0, method="Nelder-Mead",
-                                  options={"xatol": 1e-5, "fatol": 1e-7, "maxiter": 4000,
-                                           "maxfev": 6000})
+    res = scipy.optimize.minimize(negll, p0, method="L-BFGS-B",
+                                  bounds=[(-50, 50), (-50, 50), (-15, 15), (-50, 50), (-15, 15),
+                                          (-15, 15)], options={"maxiter": 500})
     p = res.x if res.fun <= negll(p0) else p0
     mu, cov, sig = unpack(p)
     return FleetPrior(model=start.model, transform=start.transform, mean=mu, cov=cov,

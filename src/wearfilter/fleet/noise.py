@@ -268,7 +268,7 @@ class _Objective:
         for x0 in starts:
             res = scipy.optimize.minimize(obj, np.asarray(x0, dtype=float)[k],
                                           method="Nelder-Mead", bounds=[bnds[i] for i in k],
-                                          options={"xatol": 1e-4, "fatol": 1e-6, "maxiter": 2000})
+                                          options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 1000})
             if best is None or res.fun < best.fun:
                 best = res
         x = base.copy()
