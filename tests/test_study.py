@@ -28,7 +28,7 @@ from wearfilter.evaluation import (
     run_study,
 )
 from wearfilter.evaluation import data_source as ds_mod
-from wearfilter.fleet import DegradationData
+from wearfilter.fleet import DegradationData, DegradationDataWarning
 from wearfilter.prognostics import RULDistribution
 from wearfilter.world import UsageProfile
 
@@ -251,25 +251,31 @@ def test_data_study_of_one_unit_equals_its_rows_in_the_full_study():
 
 
 def test_leave_one_out_never_uses_the_held_out_unit(monkeypatch):
+    from wearfilter.fleet import folds
+
     data = _study_fleet()
-    seen_prior, seen_noise = [], []
-    orig_prior, orig_noise = ds_mod.fit_fleet_prior, ds_mod.fit_filter_noise
+    seen_fit, seen_noise = [], []
+    orig_fit, orig_noise = folds.family_fit, folds.fit_filter_noise
 
-    def spy_prior(train, **kw):
-        seen_prior.append(tuple(train.units))
-        return orig_prior(train, **kw)
+    def spy_fit(s, *a, **kw):
+        seen_fit.append(set(s.labels))
+        return orig_fit(s, *a, **kw)
 
-    def spy_noise(prior, train, **kw):
-        seen_noise.append((prior.units, tuple(train.units)))
-        return orig_noise(prior, train, **kw)
+    def spy_noise(prior, s, **kw):
+        seen_noise.append(set(s.labels))
+        return orig_noise(prior, s, **kw)
 
-    monkeypatch.setattr(ds_mod, "fit_fleet_prior", spy_prior)
-    monkeypatch.setattr(ds_mod, "fit_filter_noise", spy_noise)
-    res = run_study(_data_config(data, methods=("kf", "baseline"), fractions=(0.5,)), None,
-                    workers=1, progress=False, report=False)
-    assert [(set(data.units) - set(u)).pop() for u in seen_prior] == data.units
-    assert all(len(u) == data.n_units - 1 for u in seen_prior)
-    assert seen_noise and all(p == t for p, t in seen_noise)
+    monkeypatch.setattr(folds, "family_fit", spy_fit)
+    monkeypatch.setattr(folds, "fit_filter_noise", spy_noise)
+    cfg = _data_config(data, methods=("kf", "baseline"), fractions=(0.5,),
+                       source_kw={"model": "auto", "n_groups": 3})
+    res = run_study(cfg, None, workers=1, progress=False, report=False)
+    plan = cfg.source.plan
+    for i, u in enumerate(data.units):  # every hyper-parameter of u's group is fitted without u
+        g = int(plan.group_of[i])
+        assert u not in set().union(*seen_fit[g * 4:(g + 1) * 4])  # 4 candidate models
+        assert plan.prior(i).n_units == data.n_units - 1
+    assert seen_noise and all(len(s) == data.n_units - 2 for s in seen_noise)
     assert (res.units["n_train_units"] == data.n_units - 1).all()
 
 
@@ -283,8 +289,8 @@ def test_data_source_errors():
         StudyConfig(source=DataSource(data), methods=("dxs_mc",))
     bad = DegradationData({**{u: data.unit(u) for u in data.units}, "x": ([0.0], [1.0])},
                           threshold=3.0)
-    with pytest.raises(ValueError, match="unit 'x' has 1 reading"):
-        DataSource(bad)
+    with pytest.warns(DegradationDataWarning, match="fewer than 2 readings left out .*'x'"):
+        assert DataSource(bad).excluded == ("x",)
     with pytest.raises(KeyError, match="not in the data set"):
         DataSource(data, units=("nope",))
 
@@ -306,7 +312,7 @@ def test_data_study_report_and_cli(tmp_path):
     assert cli_main(["study", "--data", str(csv), "--threshold", "3", "--out",
                      str(tmp_path / "cli"), "--quiet", "--workers", "1"]) == 0
     m2 = json.loads((tmp_path / "cli" / "metrics.json").read_text())
-    assert set(m2["methods"]) == {"kf", "pf", "baseline"}
+    assert set(m2["methods"]) == {"kf", "pf", "baseline", "similarity", "mixed_effects"}
 
 
 def test_real_alloy_a_smoke(real_data):
