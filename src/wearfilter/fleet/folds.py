@@ -59,7 +59,7 @@ from wearfilter.util import check_choice, check_int
 __all__ = ["FoldPlan", "GroupFit", "NOISE_UNITS", "family_fit", "loo_score"]
 
 #: Largest number of training units the filter noise scales are fitted on.
-NOISE_UNITS = 400
+NOISE_UNITS = 250
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,8 +170,9 @@ class FoldPlan:
         U = len(self.labels)
         k = min(U, check_int("n_groups", n_groups, lo=2))
         self.group_of = np.arange(U) % k
-        self.groups = [self._fit_group(np.flatnonzero(self.group_of == g), shape)
-                       for g in range(k)]
+        self.groups: list[GroupFit] = []
+        for g in range(k):
+            self.groups.append(self._fit_group(np.flatnonzero(self.group_of == g), shape))
         self._cache: dict = {}
         for g in range(k):  # the baselines' fits, once here rather than in every worker
             self.mixed_prior(int(np.flatnonzero(self.group_of == g)[0]))
@@ -214,7 +215,10 @@ class FoldPlan:
             if meas == "original" and tr.kind == "identity":
                 g.noise[meas] = g.noise["transformed"]
             elif self.process_noise == "mle":
-                g.noise[meas] = fit_filter_noise(prior, noise_s, measurement=meas)
+                prev = self.groups[-1].noise.get(meas) if self.groups else None
+                if prev is not None and self.groups[-1].model != best:
+                    prev = None  # warm start only from the same path model
+                g.noise[meas] = fit_filter_noise(prior, noise_s, measurement=meas, start=prev)
             else:
                 g.noise[meas] = no_process_noise(prior, meas)
         return g

@@ -170,6 +170,7 @@ def fit_filter_noise(
     measurement: str = "transformed",
     process_noise: bool = True,
     lr_critical: float = 2.71,
+    start: FilterNoise | None = None,
 ) -> FilterNoise:
     """Type-II maximum-likelihood noise scales of the filter model over a fleet.
 
@@ -189,6 +190,9 @@ def fit_filter_noise(
         point of the :math:`\\tfrac12\\chi^2_0 + \\tfrac12\\chi^2_1` law of a variance on its
         boundary); scales are dropped one at a time (backward elimination).  0 keeps the
         plain ML values.
+    start : FilterNoise, optional
+        A fit of similar data (e.g. another cross-fit group of the same fleet): the full
+        fit then starts there only, instead of from three generic starts.
 
     Returns
     -------
@@ -218,7 +222,13 @@ def fit_filter_noise(
     if not process_noise:
         return FilterNoise(0.0, 0.0, obj.s_ref * math.exp(float(st.x)), measurement,
                            ll_static, ll_static)
-    x, free = _backward_elimination(obj, float(st.x), ll_static, float(lr_critical))
+    starts = None
+    if start is not None and start.measurement == measurement:
+        def lg(v: float, ref: float) -> float:
+            return math.log(v / ref) if v > 0 else _LO_P + 1.0
+        starts = ([lg(start.level_noise, obj.l_ref), lg(start.rate_noise, obj.r_ref),
+                   float(st.x)],)
+    x, free = _backward_elimination(obj, float(st.x), ll_static, float(lr_critical), starts)
     ql = obj.l_ref * math.exp(x[0]) if free[0] and x[0] > _LO_P + 1e-3 else 0.0
     qr = obj.r_ref * math.exp(x[1]) if free[1] and x[1] > _LO_P + 1e-3 else 0.0
     s = obj.s_ref * math.exp(x[2])
@@ -277,10 +287,10 @@ class _Objective:
 
 
 def _backward_elimination(obj: _Objective, s0: float, ll_static: float,
-                          crit: float) -> tuple[np.ndarray, list[bool]]:
+                          crit: float, starts=None) -> tuple[np.ndarray, list[bool]]:
     """Full ML fit, then drop process scales the likelihood-ratio test does not support."""
-    cur = obj.fit((True, True), ([math.log(0.1), math.log(0.1), s0], [0.0, 0.0, s0 - 0.5],
-                                 [_LO_P + 1.0, _LO_P + 1.0, s0]))
+    cur = obj.fit((True, True), starts or ([math.log(0.1), math.log(0.1), s0],
+                                           [0.0, 0.0, s0 - 0.5], [_LO_P + 1.0, _LO_P + 1.0, s0]))
     free = [True, True]
     while crit > 0 and any(free):
         cands = []
