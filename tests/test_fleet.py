@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 
@@ -52,7 +53,8 @@ def _linear_fleet(rng, n_units, *, noise=0.05, n_range=(2, 12), t_max=10.0, mu=M
 
 @pytest.mark.parametrize("tr", [Transform(), Transform("log", -0.5), Transform("log", 0.3),
                                 Transform("boxcox", -1.6), Transform("boxcox", 0.0),
-                                Transform("boxcox", 0.7)])
+                                Transform("boxcox", 0.7), Transform("boxcox", 0.5, -0.2),
+                                Transform("boxcox", 0.0, 0.1), Transform("saturating", 2.5)])
 def test_transform_roundtrip_and_derivatives(tr):
     y = np.linspace(0.9, 1.7, 9)
     z = tr.forward(y)
@@ -111,25 +113,111 @@ def test_sample_covariance_is_the_plain_covariance_of_per_unit_fits():
     assert np.all(np.linalg.eigvalsh(prior.cov - mom.cov) >= -1e-12)
 
 
+def _profile_se(s, make, p_hat: float) -> float:
+    """Standard error of a shape from the curvature of the profile negative log-likelihood
+    (observed information) at its estimate."""
+    from wearfilter.fleet.shapes import profile_negll
+
+    h = 1e-3 * max(abs(p_hat), 1.0)
+    f = [profile_negll(make(p_hat + d), s) for d in (-h, 0.0, h)]
+    d2 = (f[0] - 2 * f[1] + f[2]) / h**2
+    assert d2 > 0
+    return 1.0 / math.sqrt(d2)
+
+
 def test_profile_likelihood_recovers_shapes():
+    """Shapes within 4 standard errors (curvature of the profile likelihood) of the truth."""
+    from wearfilter.fleet.priors import _stack
+
     rng = np.random.default_rng(3)
+    cases = []
     lam = -1.5
     tr = Transform("boxcox", lam)
     paths = {}
-    for i in range(20):  # Paris-type growth: z = h(a) linear in t
+    for i in range(20):  # Paris-type growth: z = h(a) linear in t, noise in z (the model)
         z0, c = tr.forward(0.9), rng.normal(3.0, 0.4)
         t = np.arange(0.0, 0.09, 0.01)
-        paths[i] = (t, tr.inverse(z0 + c * t) + 0.002 * rng.standard_normal(t.size))
-    prior = fit_fleet_prior(DegradationData(paths), model="power")
-    assert prior.transform.shape == pytest.approx(lam, abs=0.15)
-    assert prior.transform.exponent == pytest.approx(1 - lam, abs=0.15)
+        paths[i] = (t, tr.inverse(z0 + c * t + 0.002 * rng.standard_normal(t.size)))
+    cases.append(("power", paths, lam, lambda p: Transform("boxcox", p)))
     phi = 0.4
-    tr = Transform("log", phi)
     paths = {i: (np.linspace(0, 1, 9), phi + np.exp(-1.0 + rng.normal(2, 0.2) *
                  np.linspace(0, 1, 9)) * np.exp(0.01 * rng.standard_normal(9)))
              for i in range(20)}
-    prior = fit_fleet_prior(DegradationData(paths), model="exponential")
-    assert prior.transform.shape == pytest.approx(phi, abs=0.05)
+    cases.append(("exponential", paths, phi, lambda p: Transform("log", p)))
+    D = 2.0
+    tr = Transform("saturating", D)
+    paths = {}
+    for i in range(20):  # D (1 - exp(-R t)): z = R t, noise in z
+        t = np.linspace(0.0, 3.0, 10)
+        paths[i] = (t, tr.inverse(rng.normal(0.8, 0.15) * t + 0.01 * rng.standard_normal(10)))
+    cases.append(("saturating", paths, D, lambda p: Transform("saturating", p)))
+    for model, paths, truth, make in cases:
+        data = DegradationData(paths)
+        prior = fit_fleet_prior(data, model=model)
+        se = _profile_se(_stack(data), make, prior.transform.shape)
+        assert abs(prior.transform.shape - truth) < 4 * se, (model, prior.transform.shape, se)
+    assert prior.model == "saturating" and prior.transform.kind == "saturating"
+
+
+def test_shifted_power_fits_paths_from_the_origin():
+    """Wear from 0 (a power law through the origin): the power model shifts its origin."""
+    rng = np.random.default_rng(31)
+    paths = {}
+    for i in range(12):
+        t = np.sort(rng.uniform(0, 10, 8))
+        t[0] = 0.0
+        paths[i] = (t, rng.lognormal(0, 0.2) * t**0.5 + 0.01 * rng.standard_normal(8))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FleetWarning)
+        prior = fit_fleet_prior(DegradationData(paths), model="power")
+    assert prior.transform.offset < 0 and prior.transform.shape > 1  # concave in t
+    for _, _, y in DegradationData(paths):
+        assert prior.transform.valid(y).all()
+
+
+def test_downdated_leave_one_out_priors_equal_refits():
+    from wearfilter.fleet.priors import _stack, fleet_fits
+
+    rng = np.random.default_rng(32)
+    data = _linear_fleet(rng, 9, n_range=(3, 9))
+    for cov in ("sample", "moments"):
+        fits = fleet_fits(_stack(data), covariance=cov)
+        m, S, s2 = fits.loo_moments()
+        for j, u in enumerate(data.units):
+            ref = fit_fleet_prior(data.leave_one_out(u)[0], covariance=cov)
+            got = fits.prior([j])
+            assert_allclose(got.mean, ref.mean, rtol=1e-12, atol=1e-14)
+            assert_allclose(got.cov, ref.cov, rtol=1e-10, atol=1e-14)
+            assert got.noise_std == pytest.approx(ref.noise_std, rel=1e-12)
+            assert got.measurement_std == pytest.approx(ref.measurement_std, rel=1e-12)
+            assert got.n_units == ref.n_units == data.n_units - 1
+            assert_allclose(m[j], ref.mean, rtol=1e-12, atol=1e-14)
+            assert_allclose(S[j], ref.cov, rtol=1e-10, atol=1e-14)
+            assert s2[j] == pytest.approx(ref.noise_std**2, rel=1e-12)
+
+
+def test_path_logliks_equal_the_dense_gaussian():
+    from wearfilter.fleet.stack import path_logliks, stack_arrays
+
+    rng = np.random.default_rng(33)
+    data = _linear_fleet(rng, 5, n_range=(1, 7))
+    s = stack_arrays(data.units, [t for _, t, _ in data], [y for _, _, y in data])
+    means = rng.normal(size=(5, 2))
+    covs = np.array([SIGMA * rng.uniform(0.5, 2) for _ in range(5)])
+    ql, qr = 0.07, 0.04
+    var = rng.uniform(0.001, 0.01, s.y.size)
+    got = path_logliks(s.t, s.y, var, s.starts, means, covs, ql, qr)
+    for u in range(5):
+        sl = slice(s.starts[u], s.starts[u + 1])
+        t, y = s.t[sl], s.y[sl]
+        X = np.column_stack([np.ones_like(t), t])
+        a, b = np.minimum.outer(t, t), np.maximum.outer(t, t)
+        K = X @ covs[u] @ X.T + ql**2 * a + qr**2 * (a * a * b / 2 - a**3 / 6) + np.diag(
+            var[sl])
+        r = y - X @ means[u]
+        ref = -0.5 * (r @ np.linalg.solve(K, r) + np.linalg.slogdet(K)[1]
+                      + t.size * math.log(2 * math.pi))
+        assert got[u] == pytest.approx(ref, rel=1e-10)
 
 
 def test_fit_fleet_prior_errors():
@@ -336,3 +424,139 @@ def test_ukf_on_identity_transform_equals_kalman():
         ukf.step([yi], {"dt": 0.5})
     assert_allclose(ukf.belief.mean, kf.belief.mean, rtol=1e-10)
     assert_allclose(ukf.belief.cov, kf.belief.cov, rtol=1e-8)
+
+
+# ---------------------------------------------------------------------------------------------
+# covariates, the cross-fit plan, model choice and the data baselines
+# ---------------------------------------------------------------------------------------------
+
+
+def _arrhenius_fleet(rng, ea=0.7, n_per=8, temps=(150.0, 200.0, 250.0)):
+    """Saturating paths D (1 - exp(-R a(T) t)) at three temperatures (Device-B-like)."""
+    from wearfilter.fleet.covariates import _EV
+
+    D = 1.0
+    f_ref = np.mean([_EV / (T + 273.15) for T in temps])
+    paths = {}
+    for T in temps:
+        a = math.exp(-ea * (_EV / (T + 273.15) - f_ref))
+        for i in range(n_per):
+            t = np.linspace(0.0, 4.0, 9)
+            z = rng.lognormal(math.log(0.25), 0.15) * a * t + 0.01 * rng.standard_normal(9)
+            paths[f"T{T:.0f}-{i}"] = (t, D * -np.expm1(-z), np.full((9, 1), T))
+    return DegradationData(paths, covariate_names=("temp_C",))
+
+
+def test_covariates_recover_an_activation_energy():
+    """Ea within 4 standard errors (curvature of the marginal likelihood in beta)."""
+    from wearfilter.fleet.covariates import _static_loglik, effective_times, fit_covariates
+    from wearfilter.fleet.priors import _stack
+
+    rng = np.random.default_rng(41)
+    data = _arrhenius_fleet(rng)
+    s = _stack(data)
+    x = np.concatenate([data.covariates(u) for u in data.units])
+    tr = Transform("saturating", 1.0)
+    cm = fit_covariates(s, x, tr, ("temp_C",), ("arrhenius",))
+    z = tr.forward(s.y)
+
+    def ll(b):
+        c = dataclasses.replace(cm, coef=(b,))
+        return _static_loglik(s, effective_times(s, c.acceleration(x)), z)
+
+    b, h = cm.coef[0], 1e-3
+    se = 1.0 / math.sqrt(-(ll(b + h) - 2 * ll(b) + ll(b - h)) / h**2)
+    assert abs(-b - 0.7) < 4 * se, (-b, se)
+    assert "activation energy" in cm.describe()
+    # constant covariates: the effective time is a(x) t
+    tau = effective_times(s, cm.acceleration(x))
+    assert_allclose(tau, s.t * cm.acceleration(x), rtol=1e-12)
+
+
+def test_time_varying_covariates_accumulate_piecewise():
+    from wearfilter.fleet.covariates import effective_times
+    from wearfilter.fleet.stack import stack_arrays
+
+    s = stack_arrays(["a"], [np.array([1.0, 2.0, 4.0])], [np.zeros(3)])
+    tau = effective_times(s, np.array([2.0, 3.0, 5.0]))  # a held from each reading on
+    assert_allclose(tau, [2.0, 2.0 + 2.0, 4.0 + 3.0 * 2.0])
+
+
+def test_fold_plan_hyper_parameters_never_see_the_held_out_unit():
+    from wearfilter.fleet.folds import FoldPlan
+
+    rng = np.random.default_rng(42)
+    data = _arrhenius_fleet(rng, n_per=4)
+    u0 = data.units[0]
+    t, y = data.unit(u0)
+    wild = {u: (tt, yy, data.covariates(u)) for u, tt, yy in data}
+    wild[u0] = (t, np.minimum(y * 1.5, 0.99), data.covariates(u0))  # a very different unit
+    kw = dict(model="auto", threshold=0.8, covariates=("temp_C",), forms=("arrhenius",),
+              n_groups=4)
+    a = FoldPlan(data, **kw)
+    b = FoldPlan(DegradationData(wild, covariate_names=("temp_C",)), **kw)
+    ga, gb = a.group(0), b.group(0)
+    assert ga.model == gb.model and ga.transform == gb.transform
+    assert ga.covariates == gb.covariates and ga.scores == gb.scores
+    for m in ("transformed", "original"):  # equal to rounding (the sums are centred on all)
+        na, nb = ga.noise[m], gb.noise[m]
+        assert_allclose([na.level_noise, na.rate_noise, na.measurement_std],
+                        [nb.level_noise, nb.rate_noise, nb.measurement_std], rtol=1e-7)
+    pa, pb = a.prior(0), b.prior(0)  # the leave-one-out prior of unit 0 leaves it out
+    assert_allclose(pa.mean, pb.mean, rtol=1e-9)
+    assert_allclose(pa.cov, pb.cov, rtol=1e-8)
+    n1a, n1b = a.group(1).noise["original"], b.group(1).noise["original"]
+    assert abs(n1a.loglik - n1b.loglik) > 1e-3  # other groups do train on unit 0
+
+
+def test_auto_chooses_the_generating_family():
+    from wearfilter.fleet.folds import FoldPlan
+
+    rng = np.random.default_rng(43)
+    sat = _arrhenius_fleet(rng, n_per=6)
+    sat = DegradationData({u: (t, y) for u, t, y in sat})
+    sat_plan = FoldPlan(sat, model="auto", threshold=0.8, n_groups=3, process_noise="none")
+    assert sat_plan.summary()["model"] == "saturating"
+    lin = _linear_fleet(rng, 15, n_range=(6, 10))
+    lin_plan = FoldPlan(lin, model="auto", threshold=3.0, n_groups=3, process_noise="none")
+    # on straight paths every family may win (each nests the line), but its transform must
+    # then be a straight line over the data: auto does not bend linear data
+    tr = lin_plan.group(0).transform
+    y = np.concatenate([yy for _, _, yy in lin])
+    assert np.corrcoef(y, tr.forward(y))[0, 1] > 0.999
+
+
+def test_similarity_rul_is_exact_on_a_noiseless_library():
+    from wearfilter.fleet.mixed import SimilarityLibrary, similarity_rul
+
+    lib = SimilarityLibrary(np.array([[0.0, 1.0], [0.0, 2.0], [0.5, 1.0]]),
+                            np.array([10.0, 5.0, 9.5]), 0.01)
+    t = np.array([1.0, 2.0, 3.0])
+    z = 0.2 + 1.0 * t  # slope 1: matches paths 0 and 2 exactly, not path 1
+    d = similarity_rul(lib, t, z, horizon=100.0)
+    # path 0: at z = 3.2 -> t = 3.2, RUL 6.8; path 2: t = 2.7, RUL 6.8; path 1 ~ weight 0
+    assert_allclose(np.sort(d.samples)[-2:], [6.8, 6.8], rtol=1e-12)
+    assert d.mean == pytest.approx(6.8, rel=1e-9)
+    d1 = similarity_rul(lib, t, z, exclude=0, horizon=100.0)
+    assert d1.mean == pytest.approx(6.8, rel=1e-9)
+
+
+def test_mixed_effects_ml_is_at_least_as_likely_as_the_two_stage_prior():
+    from wearfilter.fleet.mixed import fit_mixed_effects
+    from wearfilter.fleet.priors import _stack
+    from wearfilter.fleet.stack import path_logliks
+
+    rng = np.random.default_rng(44)
+    data = _linear_fleet(rng, 40, n_range=(3, 10))
+    start = fit_fleet_prior(data)
+    ml = fit_mixed_effects(_stack(data), start)
+    s = _stack(data)
+
+    def ll(p):
+        return path_logliks(s.t, s.y, np.full(s.y.size, p.noise_std**2), s.starts, p.mean,
+                            p.cov).sum()
+
+    assert ll(ml) >= ll(start) - 1e-9
+    # and it estimates the truth: mean within 4 standard errors of the per-unit scatter
+    se = np.sqrt(np.diag(np.cov(start.unit_params[["intercept", "slope"]].to_numpy().T)) / 40)
+    assert np.all(np.abs(ml.mean - MU) < 4 * se)

@@ -27,7 +27,6 @@ from wearfilter.evaluation import (
     register_method,
     run_study,
 )
-from wearfilter.evaluation import data_source as ds_mod
 from wearfilter.fleet import DegradationData, DegradationDataWarning
 from wearfilter.prognostics import RULDistribution
 from wearfilter.world import UsageProfile

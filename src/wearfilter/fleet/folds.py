@@ -26,7 +26,10 @@ prior of the other training units,
                    = \sum_j \sum_k \log p(y_{jk} \mid y_{j,<k}, \ldots),
 
 the sum of one-step-ahead predictive log densities (the random-coefficient model, O(readings)
-by :func:`~wearfilter.fleet.stack.path_logliks`).  Scores are summed over at most
+by :func:`~wearfilter.fleet.stack.path_logliks`).  The shape of the transform is fitted on
+the same training units, so each shape parameter is charged one unit of log-likelihood
+(Akaike's penalty): 0 for ``linear``, 1 for ``exponential``, ``saturating`` and ``power``,
+2 for the shifted ``power``.  Scores are summed over at most
 :data:`~wearfilter.fleet.shapes.SHAPE_UNITS` training units (evenly spread).  The filter
 noise is fitted on at most :data:`NOISE_UNITS` training units.
 
@@ -110,7 +113,8 @@ def loo_score(s: Stack, tr: Transform, covariance: str) -> float:
     m, S, s2 = fits.loo_moments()
     z = tr.forward(s.y)
     ll = path_logliks(s.t, z, s2[s.uid], s.starts, m, S).sum()
-    total = float(ll + tr.log_jacobian(s.y))
+    n_shape = {"identity": 0, "log": 1, "saturating": 1}.get(tr.kind, 1 + (tr.offset != 0.0))
+    total = float(ll + tr.log_jacobian(s.y)) - n_shape  # AIC charge of the fitted shape
     return total if math.isfinite(total) else -math.inf
 
 
