@@ -23,7 +23,8 @@ Model ``"fleet"`` gives the filters the drift model of the fleet prior
 other filters on the values (the same linear model for ``model="linear"``), on the model's
 time axis (the effective time of :mod:`wearfilter.fleet.covariates` with covariates, the
 covariates held at their last reading in forecasts).  Forecasts step by ``forecast_step``
-(default the median reading interval) up to ``horizon`` (default 5 times the latest
+(default the median reading interval, at least a 25th of the latest reading time; the
+crossing is interpolated within a step) up to ``horizon`` (default 5 times the latest
 reading time) beyond the prediction time, with the crossing located within the step, so
 the RUL is in the data's time unit.  The particle filter's measurement noise is floored at
 ``pf_noise_floor`` times the fleet's residual scale (see :func:`fleet_problem`).
@@ -99,7 +100,8 @@ class DataSource:
     horizon : float, optional
         Forecast horizon beyond the prediction time [T] (default 5 x the latest reading).
     forecast_step : float, optional
-        Time step of the filter forecasts [T] (default the median reading interval).
+        Time step of the filter forecasts [T] (default the median reading interval, at least
+        a 25th of the latest reading time).
     process_noise : {"mle", "none"}
         Filter noise by type-II maximum likelihood on the training units, or none.
     covariance : {"sample", "moments"}
@@ -166,7 +168,8 @@ class DataSource:
         t_last = max(float(t[-1]) for _, t, _ in self.data)
         H = 5.0 * t_last if self.horizon is None else check_positive("horizon", self.horizon)
         if self.forecast_step is None:
-            step = float(np.median(np.concatenate([np.diff(t) for _, t, _ in self.data])))
+            dt = float(np.median(np.concatenate([np.diff(t) for _, t, _ in self.data])))
+            step = max(dt, t_last / 25.0)  # a 25th of the longest record at the finest
         else:
             step = check_positive("forecast_step", self.forecast_step)
         object.__setattr__(self, "_horizon", float(H))
