@@ -3,26 +3,29 @@
 Question
     On three published degradation data sets that no simulator produced, how well do
     wearfilter's filters forecast the remaining useful life of a unit from its first readings
-    when their prior comes from the *other* units of the fleet, and how do they compare with
-    the Bayesian random-coefficient baseline of Gebraeel et al. (2005), which uses the same
-    fleet prior?  Which path model suits which data?
+    when everything they know comes from the *other* units of the fleet, and do they beat the
+    baselines a reliability engineer would use -- the Bayesian random-coefficient model of
+    Gebraeel et al. (2005), a similarity-based (trajectory-matching) RUL and a maximum-
+    likelihood mixed-effects model with Bayesian updating (Lu & Meeker 1993)?  Which path
+    model does the data choose (``model="auto"``)?
 
 Data (read from ``../shared/data/real/`` or ``$WEARFILTER_REAL_DATA``; GPL-3.0, not copied)
     * Alloy-A fatigue cracks (Lu & Meeker 1993), failure at 1.6 in: 21 units, 12 fail;
     * GaAs lasers at 80 deg C (Meeker & Escobar 1998), failure at 10 % current increase:
       15 units, 3 fail;
-    * sliding metal wear, at a threshold of **20 microns** chosen here (none reaches the
-      SMRD example's 50 microns; at 20 microns 6 of 12 units fail, 4 of them early, at the
-      100 g load).  The load is not a covariate of the fleet prior, so this set is a hard
-      (negative) case.
+    * sliding metal wear with the applied load (10, 50, 100 g) as a covariate
+      (``metal_wear_load.csv``), at a threshold of **20 microns** chosen here (none reaches
+      the SMRD example's 50 microns; at 20 microns 6 of 12 units fail).
 
 Methods (per held-out unit, at 30, 50, 70 and 90 % of its failure time, or of its last
 reading for censored units; :func:`wearfilter.evaluation.run_study` on a
-:class:`~wearfilter.evaluation.DataSource`)
-    ``kf``        Kalman filter on the transformed measurements (level + rate, random-walk
-                  noise fitted by type-II ML on the training units);
-    ``ekf/ukf/pf``  the same dynamics measured in the original unit (nonlinear);
-    ``baseline``  conjugate random-coefficient update, first-passage RUL by sampling.
+:class:`~wearfilter.evaluation.DataSource` with ``model="auto"``)
+    ``kf``            Kalman filter on the transformed measurements (level + rate, random-walk
+                      noise fitted by type-II ML on the training units);
+    ``ukf/pf``        the same dynamics measured in the original unit (nonlinear);
+    ``baseline``      conjugate random-coefficient update (Gebraeel), first-passage RUL;
+    ``similarity``    trajectory matching against the other units' fitted paths;
+    ``mixed_effects`` ML random-coefficient fit, Bayesian update, first-passage RUL.
 
 Produces (in ``out_dir``)
     ``model_fits.csv``                 per data set and model: shape, residual sd, profile
@@ -30,9 +33,10 @@ Produces (in ``out_dir``)
     ``<dataset>_<model>/``             the study folder of each configuration
                                        (``forecasts.csv``, ``metrics.json``, ``summary.md``,
                                        ``figures/``);
-    ``summary.md``, ``metrics.json``   all metric tables together.
+    ``summary.md``, ``metrics.json``   all metric tables together, with the model chosen by
+                                       ``auto`` and the leave-one-unit-out scores of the others.
 
-Run: ``python studies/06_real_data.py`` (about a minute).
+Run: ``python studies/06_real_data.py`` (a few minutes on 2 cores).
 """
 
 # %%
@@ -53,14 +57,14 @@ from wearfilter.fleet import FleetWarning, fit_fleet_prior, load_degradation_csv
 from wearfilter.fleet import real_data_dir as _find_real_data
 from wearfilter.util import atomic_write_json, atomic_write_text
 
-#: (name, file, threshold [value unit], model, methods)
+ALL = ("kf", "ukf", "pf", "baseline", "similarity", "mixed_effects")
+#: (name, file, threshold [value unit], model, covariates, covariate forms, methods)
 CONFIGS = (
-    ("alloy_a_crack", "alloy_a_crack.csv", 1.6, "power", ("kf", "ekf", "ukf", "pf", "baseline")),
-    ("alloy_a_crack", "alloy_a_crack.csv", 1.6, "exponential", ("kf", "ukf", "baseline")),
-    ("alloy_a_crack", "alloy_a_crack.csv", 1.6, "linear", ("kf", "pf", "baseline")),
-    ("gaas_laser", "gaas_laser.csv", 10.0, "linear", ("kf", "ukf", "pf", "baseline")),
-    ("metal_wear", "metal_wear.csv", 20.0, "power", ("kf", "ukf", "pf", "baseline")),
-    ("metal_wear", "metal_wear.csv", 20.0, "linear", ("kf", "pf", "baseline")),
+    ("alloy_a_crack", "alloy_a_crack.csv", 1.6, "auto", (), (), ALL),
+    ("gaas_laser", "gaas_laser.csv", 10.0, "auto", (), (), ALL),
+    ("metal_wear", "metal_wear_load.csv", 20.0, "auto", ("weight_g",), ("linear",), ALL),
+    ("alloy_a_crack", "alloy_a_crack.csv", 1.6, "linear", (), (), ("kf", "pf", "baseline")),
+    ("metal_wear", "metal_wear.csv", 20.0, "auto", (), (), ("kf", "pf", "baseline")),
 )
 TABLE = ["n_failed_forecasts", "n_censored_forecasts", "rmse", "bias", "ra",
          "alpha_lambda_pass_rate", "coverage_50", "coverage_90", "width_90", "crps"]
@@ -74,7 +78,7 @@ def real_data_dir(data_dir: str | os.PathLike | None = None) -> Path | None:
 def model_fits(data, name: str) -> list[dict]:
     """Full-fleet fit of every model: shape, residual sd and the Box-Cox profile likelihood."""
     rows = []
-    for model in ("linear", "exponential", "power"):
+    for model in ("linear", "exponential", "power", "saturating"):
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", FleetWarning)
@@ -122,16 +126,18 @@ def main(
     out.mkdir(parents=True, exist_ok=True)
     fits, summaries, md = [], {}, ["# Study 06: real-data RUL forecasts with fleet priors", ""]
     seen = set()
-    for name, fname, thr, model, methods in configs:
-        data = load_degradation_csv(src / fname, threshold=thr)
+    for name, fname, thr, model, covs, forms, methods in configs:
+        data = load_degradation_csv(src / fname, threshold=thr, covariates=covs)
         if name not in seen:
             seen.add(name)
             fits += model_fits(data, name)
         t0 = time.perf_counter()
         settings = {m: {"n_samples": n_samples, **({"n_particles": n_particles}
                                                     if m == "pf" else {})} for m in methods}
-        key = f"{name}_{model}"
-        cfg = StudyConfig(source=DataSource(data, model=model, name=name), methods=methods,
+        key = f"{name}_{model}" + ("_" + "_".join(covs) if covs else "")
+        source = DataSource(data, model=model, name=name, covariates=covs,
+                            covariate_forms=forms or None)
+        cfg = StudyConfig(source=source, methods=methods,
                           fractions=tuple(prediction_fractions), settings=settings, seed=seed)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FleetWarning)  # shape bounds: reported in fits
@@ -139,12 +145,10 @@ def main(
         summ = res.metrics
         summaries[key] = summ
         tab = pd.DataFrame(summ["methods"]).T[TABLE]
-        print(f"\n== {name} (threshold {thr:g}), {model} model: {len(data.failed_units)} of "
-              f"{data.n_units} units fail; median shape {res.units['shape'].median():.4g}; "
-              f"{time.perf_counter() - t0:.1f} s")
+        print(f"\n== {source.describe()}; {time.perf_counter() - t0:.1f} s")
         with pd.option_context("display.width", 200, "display.precision", 4):
             print(tab.to_string())
-        md += [f"## {name}, {model} model (threshold {thr:g})", "",
+        md += [f"## {key} (threshold {thr:g})", "", source.describe(), "",
                (out / key / "summary.md").read_text().split("\n", 2)[2], ""]
     ft = pd.DataFrame(fits)
     atomic_write_text(out / "model_fits.csv", ft.to_csv(index=False))
