@@ -41,7 +41,8 @@ def method_similarity(ctx: MethodContext) -> list:
     out = []
     for k in c.steps:
         a = float(c.accel[k - 1])
-        d = similarity_rul(lib, c.tau[:k], z[:k], exclude=me, horizon=c.n_steps * c.step * a)
+        d = similarity_rul(lib, c.tau[:k], z[:k], exclude=me, horizon=c.n_steps * c.step * a,
+                           n_samples=int(ctx.settings["n_samples"]), rng=ctx.rng)
         out.append(rescale_rul(d, 1.0 / a))
     return out
 

@@ -48,7 +48,7 @@ from wearfilter.fleet.priors import FleetPrior
 from wearfilter.fleet.shapes import subsample
 from wearfilter.fleet.stack import Stack, path_logliks
 from wearfilter.prognostics import RULDistribution
-from wearfilter.util import check_positive
+from wearfilter.util import as_generator, check_positive
 
 __all__ = ["fit_mixed_effects", "SimilarityLibrary", "similarity_rul", "rescale_rul"]
 
@@ -115,7 +115,8 @@ class SimilarityLibrary:
 
 
 def similarity_rul(lib: SimilarityLibrary, t: np.ndarray, z: np.ndarray, *,
-                   exclude: int | None = None, horizon: float) -> RULDistribution:
+                   exclude: int | None = None, horizon: float, n_samples: int | None = None,
+                   rng=None) -> RULDistribution:
     """Similarity-based RUL of a unit with transformed readings ``z`` at times ``t``.
 
     Parameters
@@ -128,6 +129,11 @@ def similarity_rul(lib: SimilarityLibrary, t: np.ndarray, z: np.ndarray, *,
         Library index of the unit itself (left out).
     horizon : float
         Forecast horizon [T]; later RULs are censored there.
+    n_samples : int, optional
+        With more library paths of non-negligible weight than this, that many are drawn by
+        weight (``rng``), giving an equal-weight sample (a large fleet's mixture).
+    rng : numpy.random.Generator, int or None
+        Random source of that draw.
     """
     H = check_positive("horizon", horizon)
     t, z = np.asarray(t, float), np.asarray(z, float)
@@ -148,7 +154,12 @@ def similarity_rul(lib: SimilarityLibrary, t: np.ndarray, z: np.ndarray, *,
     rul = np.where(ok, life - pos, np.inf)
     rul = np.where(np.isnan(rul), np.inf, np.maximum(rul, 0.0))
     w = np.exp(logw - logw.max())
-    return RULDistribution.from_samples(np.minimum(rul, np.inf), horizon=H, weights=w)
+    live = w > 1e-12
+    rul, w = rul[live], w[live]
+    if n_samples is not None and rul.size > n_samples:
+        idx = as_generator(rng).choice(rul.size, size=int(n_samples), p=w / w.sum())
+        return RULDistribution.from_samples(rul[idx], horizon=H)
+    return RULDistribution.from_samples(rul, horizon=H, weights=w)
 
 
 def rescale_rul(d: RULDistribution, factor: float) -> RULDistribution:

@@ -308,7 +308,8 @@ class FleetFits:
             meas = math.sqrt(ry2 / dof)
         else:  # delta method: sd(y) ~ sigma * dh^-1/dz
             meas = math.sqrt(s2) * self.meas_fallback
-        labels = tuple(lab for lab, kp in zip(self.labels, keep, strict=True) if kp)
+        labels = (tuple(lab for lab, kp in zip(self.labels, keep, strict=True) if kp)
+                  if unit_params else ())
         params = pd.DataFrame({
             "unit": list(labels), "n": self.n[keep], "intercept": self.coef[keep, 0],
             "slope": self.coef[keep, 1], "rss": self.rss[keep]}) if unit_params else \
