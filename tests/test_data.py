@@ -282,3 +282,115 @@ def test_real_metal_wear_scatter_kept(real_data):
     assert d.n_units == 12 and d.n_readings == 96
     assert d.failed_units == []
     assert d.non_monotone_units == ["104", "105"]
+
+
+# ---------------------------------------------------------------------------------------------
+# covariates, left-out units, the fast and the strict reader
+# ---------------------------------------------------------------------------------------------
+
+COVS = """unit,time,value,temp_C,load_g
+a,0,0.0,150,10
+a,1.5,0.4,150,10
+a,4,0.9,160,10
+b,0,0.0,200,20
+b,2,1.1,200,20
+"""
+
+
+def test_covariate_columns_constant_or_varying(tmp_path):
+    d = load_degradation_csv(_write(tmp_path, COVS), covariates=["temp_C", "LOAD_G"])
+    assert d.covariate_names == ("temp_C", "LOAD_G")
+    assert_array_equal(d.covariates("a"), [[150, 10], [150, 10], [160, 10]])
+    assert list(d.frame.columns) == ["unit", "time", "value", "temp_C", "LOAD_G"]
+    sub = d.subset(["b"])
+    assert sub.covariate_names == d.covariate_names and sub.covariates("b").shape == (2, 2)
+    with pytest.raises(ValueError, match="missing covariate column 'humidity'"):
+        load_degradation_csv(_write(tmp_path, COVS), covariates=["humidity"])
+    bad = COVS.replace("160,10", "hot,10")
+    with pytest.raises(ValueError, match=r"line 4: covariate 'temp_C' is 'hot'"):
+        load_degradation_csv(_write(tmp_path, bad), covariates=["temp_C"])
+    with pytest.raises(ValueError, match="no covariates"):
+        load_degradation_csv(_write(tmp_path, COVS)).covariates("a")
+
+
+def test_fast_and_strict_readers_agree(tmp_path):
+    from wearfilter.fleet.csvio import _fast_read, _strict_read
+
+    text = GOOD.replace("B,2.5,0.45\n", "") + "B,2.5,0.45\n"  # a unit's rows not contiguous
+    p = _write(tmp_path, text)
+    fast = _fast_read(p, 1.0, ())
+    strict = _strict_read(p, "f", 1.0, ())
+    assert fast is not None and fast == strict and fast.units == strict.units
+    pc = _write(tmp_path, COVS, "c.csv")
+    assert _fast_read(pc, None, ("temp_C",)) == _strict_read(pc, "f", None, ("temp_C",))
+    dup = _write(tmp_path, GOOD.replace("A,3,1.2", "A,1,1.2"), "dup.csv")
+    assert _fast_read(dup, None, ()) is None  # the strict reader names the problem
+    with pytest.raises(ValueError, match=r"line 4: time repeats within unit 'A'"):
+        load_degradation_csv(dup)
+
+
+def test_drop_short_and_the_study_leaves_units_out_with_one_warning(tmp_path):
+    from wearfilter.evaluation import DataSource
+
+    rng = np.random.default_rng(5)
+    paths = {f"u{i}": (np.arange(6.0), 0.3 * rng.uniform(0.5, 1.5) * np.arange(6.0))
+             for i in range(5)}
+    paths["one"] = ([0.0], [0.0])
+    paths["two"] = ([0.0, 1.0], [0.0, 0.2])
+    d = DegradationData(paths, threshold=1.0)
+    kept, short = d.drop_short(3)
+    assert short == ["one", "two"] and kept.units == [f"u{i}" for i in range(5)]
+    with pytest.raises(ValueError, match="min_readings = 0 is invalid"):
+        d.drop_short(0)
+    with pytest.warns(DegradationDataWarning) as rec:
+        src = DataSource(d, min_readings=3, process_noise="none")
+    msgs = [str(w.message) for w in rec if issubclass(w.category, DegradationDataWarning)]
+    assert len(msgs) == 1 and "'one', 'two'" in msgs[0]
+    assert src.excluded == ("one", "two")
+    assert "left out (fewer than 3 readings): one, two" in src.describe()
+    assert src.as_dict()["excluded_units"] == ["one", "two"]
+
+
+def test_cli_runs_a_tool_wear_like_csv_with_zeros_and_a_single_reading_unit(tmp_path):
+    """Wear from 0 at irregular times and one unit with a single reading: the study runs
+    with --model power (shifted through the origin) and auto, and says what it left out."""
+    from wearfilter.app.cli import main as cli_main
+
+    rng = np.random.default_rng(6)
+    rows = ["unit,time,value"]
+    for u in range(7):
+        t = np.r_[0.0, np.sort(rng.uniform(1, 30, 7))]
+        v = rng.lognormal(np.log(0.12), 0.2) * t**0.6 + np.r_[0.0, 0.01 * rng.random(7)]
+        rows += [f"{u + 1},{a:.3f},{b:.4f}" for a, b in zip(t, v, strict=True)]
+    rows.append("8,0,0")
+    csv = _write(tmp_path, "\n".join(rows) + "\n")
+    for model in ("power", "auto"):
+        out = tmp_path / model
+        with pytest.warns(DegradationDataWarning, match="left out of the study: '8'"):
+            assert cli_main(["study", "--data", str(csv), "--threshold", "0.7", "--model",
+                             model, "--out", str(out), "--quiet", "--workers", "1",
+                             "--methods", "kf", "baseline", "similarity"]) == 0
+        assert "left out (fewer than 2 readings): 8" in (out / "summary.md").read_text()
+
+
+def test_real_metal_wear_load_covariate_speeds_wear(real_data):
+    """The heavier load wears faster: the fitted log-linear coefficient is positive in every
+    cross-fit group."""
+    from wearfilter.fleet.folds import FoldPlan
+
+    d = load_degradation_csv(real_data / "metal_wear_load.csv", threshold=20.0,
+                             covariates=["weight_g"])
+    plan = FoldPlan(d, model="power", threshold=20.0, covariates=("weight_g",), n_groups=4,
+                    process_noise="none")
+    assert all(g.covariates.coef[0] > 0 for g in plan.groups)
+
+
+def test_real_data_auto_chooses_a_curved_model_for_cracks(real_data):
+    """Alloy-A cracks accelerate: auto prefers power (Paris) or exponential to a line."""
+    from wearfilter.fleet.folds import FoldPlan
+
+    d = load_degradation_csv(real_data / "alloy_a_crack.csv", threshold=1.6)
+    plan = FoldPlan(d, model="auto", threshold=1.6, n_groups=3, process_noise="none")
+    sc = plan.summary()["loo_scores"]
+    assert plan.summary()["model"] in ("power", "exponential")
+    assert sc["power"] > sc["linear"] + 100  # hundreds of log-likelihood units
