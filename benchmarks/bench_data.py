@@ -6,7 +6,9 @@ paths with random rates, irregular inspection times and measurement noise):
 * 60 units x 100 readings: load, fleet fit (the cross-fitted :class:`FoldPlan`) and the
   study with **every** data method (kf, pf, baseline, similarity, mixed_effects);
 * 20,000 units x 120 readings (about 50 MB): load and fleet fit, then the study with the
-  Kalman filter and the baselines (pf left out).
+  Kalman filter and the baselines (pf left out), in memory by default (``--to-disk``: into a
+  study folder, whose runner writes and fsyncs one record file per unit in the parent
+  process, which then bounds the throughput).
 
 and prints, per stage, seconds and peak memory (``resource.getrusage`` max RSS of this
 process and of the worker processes), with the targets of the issue (60 x 100 under 30 s;
@@ -53,7 +55,8 @@ def _rss_mb(who=resource.RUSAGE_SELF) -> float:
     return resource.getrusage(who).ru_maxrss / 1024.0
 
 
-def run_case(n_units: int, n_readings: int, methods, workers: int, samples: int) -> dict:
+def run_case(n_units: int, n_readings: int, methods, workers: int, samples: int,
+             to_disk: bool = True) -> dict:
     with tempfile.TemporaryDirectory() as d:
         csv = Path(d) / f"fleet_{n_units}x{n_readings}.csv"
         thr = make_csv(csv, n_units, n_readings)
@@ -66,7 +69,8 @@ def run_case(n_units: int, n_readings: int, methods, workers: int, samples: int)
         settings = {m: {"n_samples": samples} for m in methods}
         cfg = StudyConfig(source=src, methods=tuple(methods), seed=0, settings=settings,
                           fractions=(0.3, 0.5, 0.7, 0.9))
-        res = run_study(cfg, Path(d) / "study", workers=workers, progress=True, report=False)
+        res = run_study(cfg, Path(d) / "study" if to_disk else None, workers=workers,
+                        progress=True, report=False)
         t3 = time.perf_counter()
     return {"units": n_units, "readings": n_readings, "MB": size, "load_s": t1 - t0,
             "fit_s": t2 - t1, "study_s": t3 - t2, "total_s": t3 - t0,
@@ -74,13 +78,14 @@ def run_case(n_units: int, n_readings: int, methods, workers: int, samples: int)
             "crps_kf": res.metrics["methods"]["kf"]["crps"]}
 
 
-def main(small_only: bool = False, workers: int = 2, samples: int | None = None) -> None:
+def main(small_only: bool = False, workers: int = 2, samples: int | None = None,
+         to_disk: bool = False) -> None:
     all_methods = ("kf", "pf", "baseline", "similarity", "mixed_effects")
     run_case(12, 20, all_methods, 1, 100)  # compile the jitted loops before timing
     rows = [run_case(60, 100, all_methods, workers, samples or 2000)]
     if not small_only:
         rows.append(run_case(20_000, 120, ("kf", "baseline", "similarity", "mixed_effects"),
-                             workers, samples or 500))
+                             workers, samples or 500, to_disk=to_disk))
     print(f"\n{'case':>14} {'MB':>6} {'load s':>8} {'fit s':>7} {'study s':>8} "
           f"{'total s':>8} {'RSS MB':>7} {'workers MB':>10}")
     for r in rows:
@@ -105,5 +110,8 @@ if __name__ == "__main__":
     ap.add_argument("--small-only", action="store_true")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--samples", type=int, default=None)
+    ap.add_argument("--to-disk", action="store_true",
+                    help="large study into a folder (one fsync'd record file per unit, the "
+                    "resumable layout of the CLI) instead of in memory")
     a = ap.parse_args()
-    main(a.small_only, a.workers, a.samples)
+    main(a.small_only, a.workers, a.samples, a.to_disk)
