@@ -560,3 +560,31 @@ def test_mixed_effects_ml_is_at_least_as_likely_as_the_two_stage_prior():
     # and it estimates the truth: mean within 4 standard errors of the per-unit scatter
     se = np.sqrt(np.diag(np.cov(start.unit_params[["intercept", "slope"]].to_numpy().T)) / 40)
     assert np.all(np.abs(ml.mean - MU) < 4 * se)
+
+
+@pytest.mark.parametrize("tr", [Transform("saturating", 2.0), Transform("boxcox", 0.6, -0.1)])
+def test_every_filter_runs_the_new_families(tr):
+    """Saturating and shifted-power fleet models work in the KF (transformed), EKF, UKF and
+    PF (values); with no process noise the EKF/UKF posterior of the rate agrees with the
+    exact transformed-space Kalman filter to the delta-method's accuracy."""
+    from wearfilter.estimation import ExtendedKalmanFilter, ParticleFilter
+
+    prior = FleetPrior.from_parameters([float(tr.forward(0.05)), 0.4], np.diag([1e-4, 0.01]),
+                                       0.01, model="saturating" if tr.kind == "saturating"
+                                       else "power", shape=tr.shape, offset=tr.offset,
+                                       threshold=1.2)
+    t = np.linspace(0.5, 3.0, 6)
+    y = tr.inverse(prior.mean[0] + 0.45 * t)
+    u = pd.DataFrame({"dt": np.diff(np.r_[0.0, t])})
+    kf = KalmanFilter(fleet_model(prior, measurement="transformed"))
+    kf.run(tr.forward(y)[:, None], u)
+    noise = FilterNoise(0.0, 0.0, float(prior.measurement_std * np.median(
+        tr.inverse_derivative(tr.forward(y)))), "original")
+    for cls in (ExtendedKalmanFilter, UnscentedKalmanFilter):
+        f = cls(fleet_model(prior, noise))
+        f.run(y[:, None], u)
+        assert np.all(np.isfinite(f.belief.mean))
+        assert f.belief.mean[1] == pytest.approx(kf.belief.mean[1], rel=0.05)
+    pf = ParticleFilter(fleet_model(prior, noise), n_particles=500, rng=1)
+    pf.run(y[:, None], u)
+    assert np.all(np.isfinite(pf.belief.mean))

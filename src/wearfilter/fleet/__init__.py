@@ -83,6 +83,16 @@ through :math:`h(\text{threshold})` after :math:`t_{now}`, sampled from the post
 conditioned on no crossing before :math:`t_{now}` (Gebraeel's truncation); a slope
 :math:`\le 0` never crosses (censored at the horizon).
 
+**4. Real data at scale** (:mod:`wearfilter.fleet.folds`, :mod:`wearfilter.fleet.covariates`,
+:mod:`wearfilter.fleet.mixed`): the model families ``linear``, ``exponential``, ``power``
+(shifted through the origin for paths from 0) and ``saturating`` (:math:`h(y) = -\log(1 -
+y/D)`, a path that levels off at :math:`D`); covariates as a log-linear acceleration of the
+time scale (linear, log or Arrhenius features); :class:`~wearfilter.fleet.folds.FoldPlan`,
+the leave-one-unit-out study at linear cost (hyper-parameters cross-fitted on the units
+outside a group, priors downdated exactly, ``model="auto"`` by leave-one-unit-out predictive
+score); and two more baselines, a maximum-likelihood mixed-effects fit (Lu & Meeker 1993)
+and trajectory similarity (Wang et al. 2008).  See ``docs/fleet.md``.
+
 Time must be measured from the start of life (``t >= 0``): the prior describes the state at
 ``t = 0`` and the prognostic horizon scales with the end of life.  Times and values are in
 the units of the data; RUL is in the time unit.
@@ -125,9 +135,11 @@ from wearfilter.fleet.noise import (
     no_process_noise,
 )
 from wearfilter.fleet.priors import (
+    FleetFits,
     FleetPrior,
     check_fleet,
     fit_fleet_prior,
+    fleet_fits,
 )
 from wearfilter.fleet.ssm import (
     FleetDriftModel,
@@ -149,7 +161,9 @@ __all__ = [
     "FleetWarning",
     "Transform",
     "FleetPrior",
+    "FleetFits",
     "fit_fleet_prior",
+    "fleet_fits",
     "check_fleet",
     "FilterNoise",
     "fleet_marginal_loglik",
