@@ -308,7 +308,8 @@ class FoldPlan:
                 y0, y1 = s.y[k - 1], s.y[k]
                 life[u] = tau[k - 1] + (thr - y0) / (y1 - y0) * (tau[k] - tau[k - 1])
         coef = g.fits.coef
-        prior = g.fits.prior()
+        mem = g.fit_index[g.members]
+        prior = g.fits.prior(exclude=mem[mem >= 0])  # kernel width without the group
         zt = prior.threshold_z(thr) if thr is not None else np.inf
         last = tau[s.starts[1:] - 1]
         with np.errstate(divide="ignore", invalid="ignore"):
