@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
@@ -394,3 +395,28 @@ def test_real_data_auto_chooses_a_curved_model_for_cracks(real_data):
     sc = plan.summary()["loo_scores"]
     assert plan.summary()["model"] in ("power", "exponential")
     assert sc["power"] > sc["linear"] + 100  # hundreds of log-likelihood units
+
+
+def test_data_study_pickles_for_executors_and_gives_the_same_results():
+    """A data study sent to another process (as Dask does) equals the in-process study."""
+    import concurrent.futures as cf
+    import multiprocessing as mp
+    import pickle
+
+    from wearfilter.evaluation import DataSource, StudyConfig, run_study
+
+    rng = np.random.default_rng(8)
+    paths = {f"u{i}": (np.arange(8.0), rng.uniform(0.2, 0.5) * np.arange(8.0) + 0.01 * rng.
+                       standard_normal(8), np.full((8, 1), 10.0 * (1 + i % 2)))
+             for i in range(6)}
+    d = DegradationData(paths, threshold=2.0, covariate_names=("load",))
+    assert pickle.loads(pickle.dumps(d)) == d
+    src = DataSource(d, model="auto", covariates=("load",), n_groups=3)
+    cfg = StudyConfig(source=src, methods=("kf", "baseline", "similarity"), seed=1,
+                      fractions=(0.5,), settings={m: {"n_samples": 100}
+                                                  for m in ("kf", "baseline", "similarity")})
+    local = run_study(cfg, None, workers=1, progress=False, report=False)
+    with cf.ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as ex:
+        remote = run_study(cfg, None, executor=ex, progress=False, report=False)
+    cols = [c for c in local.forecasts.columns if c != "seconds"]
+    pd.testing.assert_frame_equal(local.forecasts[cols], remote.forecasts[cols])

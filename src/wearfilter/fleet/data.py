@@ -181,6 +181,12 @@ class DegradationData:
     def _set(self, name: str, value: object) -> None:
         object.__setattr__(self, name, value)
 
+    def __reduce__(self):
+        """Pickle by value (for process pools and Dask): the paths, threshold, source and
+        covariate names rebuild an equal object."""
+        return (_rebuild, (self._paths(self._labels), self._threshold, self._source,
+                           self._cov_names))
+
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"DegradationData is immutable: cannot set {name!r}")
 
@@ -490,6 +496,10 @@ def real_data_dir(data_dir: str | os.PathLike | None = None) -> Path | None:
         if c.is_dir():
             return c
     return None
+
+
+def _rebuild(paths, threshold, source, names) -> DegradationData:
+    return DegradationData(paths, threshold=threshold, source=source, covariate_names=names)
 
 
 from wearfilter.fleet.csvio import load_degradation_csv  # noqa: E402  (needs DegradationData)
