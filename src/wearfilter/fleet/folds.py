@@ -43,6 +43,7 @@ The recommended import is::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -209,6 +210,11 @@ class FoldPlan:
         ok_unit = np.bincount(s.uid, ~tr.valid(s.y), s.n_units) == 0
         fits = fleet_fits(s.with_times(tau).select(ok_unit), model=best, transform=tr,
                           threshold=self.threshold, covariance=self.covariance)
+        if not fits.rss[train[ok_unit]].sum() > 0 or int((fits.n - 2).sum()) == 0:
+            # exactly straight paths (or 2 readings each): no residual scale to estimate; a
+            # floor far below any measurement scale keeps every fit defined
+            z = tr.forward(s.y[ok_unit[s.uid]])
+            fits = dataclasses.replace(fits, noise_std=1e-9 * max(1.0, float(np.ptp(z))))
         index = np.full(s.n_units, -1)
         index[ok_unit] = np.arange(int(ok_unit.sum()))
         g = GroupFit(members, best, tr, cm, fits, index, {}, scores)
