@@ -162,6 +162,13 @@ def test_generate_checks_existing_runs_against_the_request(tmp_path, capsys):
     assert {p.name: p.read_bytes() for p in out.iterdir()} == first
     code = cli_main(["generate", "--runs", "-1", "--out", str(out)])
     _one_line_error(capsys, code, 2, "-1 is invalid")
+    # a folder of something else (a study's units, notes) is not a runs folder
+    study = tmp_path / "units"
+    study.mkdir()
+    (study / "unit_0000.json").write_text("{}")
+    code = cli_main([*args[:-2], "--out", str(study)])
+    _one_line_error(capsys, code, 2, "not run files", "unit_0000.json")
+    assert sorted(p.name for p in study.iterdir()) == ["unit_0000.json"]
 
 
 # ----------------------------------------------------------------------------- gates ---

@@ -199,6 +199,12 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         raise UsageError(f"--out {out} holds {len(stale)} run file(s) of another "
                          f"configuration (first {stale[0].name}): choose another --out or "
                          "pass --overwrite to replace them")
+    foreign = sorted(f.name for f in out.iterdir() if not f.name.startswith(".")
+                     and not f.name.startswith("run_")) if out.exists() else []
+    if foreign and not args.overwrite:
+        raise UsageError(f"--out {out} holds files that are not run files (first "
+                         f"{foreign[0]}): choose another --out or pass --overwrite to write "
+                         "the runs beside them")
     others = sorted(set(out.glob("run_*.csv*")) - set(paths)) if out.exists() else []
     out.mkdir(parents=True, exist_ok=True)
     wrote, kept, lives = 0, 0, []
