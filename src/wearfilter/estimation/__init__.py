@@ -14,7 +14,9 @@ from wearfilter.estimation.beliefs import (
     SigmaPoints,
     default_state_names,
 )
+from wearfilter.estimation.clutch_learn import LearnedNoise, learn_noise
 from wearfilter.estimation.clutch_model import WEAR_INPUTS, ClutchWearModel
+from wearfilter.estimation.clutch_robust import ClutchRobustModel, RobustNoise, RobustPrior
 from wearfilter.estimation.covariance import check_cov, psd_sqrt
 from wearfilter.estimation.filter_base import Filter, StepInfo
 from wearfilter.estimation.growth import (
@@ -82,6 +84,11 @@ __all__ = [
     "input_dt",
     "step_inputs",
     "ClutchWearModel",
+    "ClutchRobustModel",
+    "RobustNoise",
+    "RobustPrior",
+    "learn_noise",
+    "LearnedNoise",
     "WEAR_INPUTS",
     "kf_predict",
     "kf_update",

@@ -58,6 +58,7 @@ from wearfilter.evaluation.registry import (
     SOURCE_KINDS,
     Method,
     ModelBuilder,
+    ModelSet,
     register_method,
     register_model,
 )
@@ -96,7 +97,8 @@ __all__ = [
     "rul_vs_time_figure", "save_figure", "study_forecast_figure", "wear_bounds_figure",
     "check_gates", "load_gates", "MethodContext", "filter_method", "method_baseline",
     "method_dxs_mc", "method_dxs_stroke", "run_filter", "METHODS", "MODELS", "SOURCE_KINDS",
-    "Method", "ModelBuilder", "register_method", "register_model", "TABLE_COLUMNS",
+    "Method", "ModelBuilder",
+    "ModelSet", "register_method", "register_model", "TABLE_COLUMNS",
     "comparison_table", "write_report", "StudyInterrupted", "StudyResult", "clean_json",
     "dask_executor", "evaluate_unit", "method_rng", "run_study", "FORECAST_COLUMNS", "LEVELS",
     "N_QUANT", "TRAJECTORY_COLUMNS", "level_tag", "score_case", "summarize",

@@ -24,6 +24,7 @@ The recommended import is::
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -31,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from wearfilter.evaluation.cases import Case, FilterProblem, Indicator
-from wearfilter.evaluation.registry import register_model
+from wearfilter.evaluation.registry import ModelSet, register_model
 from wearfilter.util import check_int, check_positive, run_seed
 from wearfilter.world import (
     EmpiricalUsage,
@@ -43,7 +44,8 @@ from wearfilter.world import (
     simulate_run,
 )
 
-__all__ = ["ClutchSource", "ClutchCase", "clutch_problem"]
+__all__ = ["ClutchSource", "ClutchCase", "clutch_problem", "robust_problem",
+           "training_fleet_noise", "ROBUST_FORMS", "TRAINING_UNITS"]
 
 
 @dataclass(frozen=True)
@@ -158,7 +160,9 @@ class ClutchSource:
             life=float(life), censored=not failed, time_unit=self.time_unit,
             info={"seed": run_seed(seed, i), "n_steps": run.n,
                   "true_wear_coefficient": run.truth["wear_coefficient"]},
-            run=run, wear_limit=self.wear_limit, horizon=self.horizon, preset=self.preset)
+            run=run, wear_limit=self.wear_limit, horizon=self.horizon, preset=self.preset,
+            default_model="clutch_archard" if self.world.is_exact else "clutch_robust",
+            origin=self, study_seed=int(seed))
 
     def method_defaults(self, name: str) -> dict:
         return {}
@@ -173,6 +177,8 @@ class ClutchCase(Case):
     horizon: int
     preset: str = "bench"
     default_model: str = "clutch_archard"
+    origin: ClutchSource | None = None
+    study_seed: int = 0
     _cache: dict = field(default_factory=dict, repr=False)
 
     def indicator(self) -> Indicator:
@@ -185,7 +191,9 @@ class ClutchCase(Case):
                          self.wear_limit)
 
     def future_usage(self, model, k: int, x_mean, rng, settings: Mapping):
-        """The run's planned future engagements after ``k`` observed ones (see Overview)."""
+        """The run's planned future engagements after ``k`` observed ones (see Overview);
+        with ``settings["calibrate_projection"]`` the projected conditions are corrected by
+        :meth:`projection_calibration`."""
         from wearfilter.clutch import cool_down
         from wearfilter.prognostics import UsageScenarios
 
@@ -194,31 +202,65 @@ class ClutchCase(Case):
         amb = float(e["ambient_temp"].iloc[k - 1])
         t0 = float(cool_down(model.params, e["peak_temp_virtual"].iloc[k - 1], amb, idle))
         prof = self.run.profile
+        fix = (self.projection_calibration(model, k) if settings.get("calibrate_projection")
+               else None)
         if "world" in self.run.truth and self.run.truth["world"].get("usage"):
             # the forecaster never sees the usage distribution: it learns it from the past
             prof = EmpiricalUsage(e.iloc[:k])
         elif prof.kind != "random" and prof.idle_jitter == 0:
-            return model.future_inputs(prof, self.horizon, x_mean, start=k, start_temp=t0)
+            return _corrected(model.future_inputs(prof, self.horizon, x_mean, start=k,
+                                                  start_temp=t0), fix)
         n = int(settings.get("usage_scenarios", 16))
         seeds = rng.integers(0, 2**32, size=n)
         return UsageScenarios(tuple(
-            model.future_inputs(prof, self.horizon, x_mean, start=k, start_temp=t0,
-                                seed=int(s)) for s in seeds))
+            _corrected(model.future_inputs(prof, self.horizon, x_mean, start=k, start_temp=t0,
+                                           seed=int(s)), fix) for s in seeds))
+
+    def projection_calibration(self, model, k: int) -> tuple[float, float]:
+        """``(ratio, offset)`` of the measured conditions of the first ``k`` engagements to
+        those the model's conditions table projects for the same schedule: ``ratio`` of the
+        summed measured Archard load-distance ``W L`` to the projected one [-], ``offset``
+        the mean measured minus projected peak temperature [K].  The table knows the
+        clutch's nominal friction only; in a world whose friction differs, the future
+        conditions are corrected by what the history shows (cached per ``k``)."""
+        key = ("projection", id(model.table), int(k))
+        if key not in self._cache:
+            e = self.run.engagements.iloc[:k]
+            sched = pd.DataFrame({"rpm": e["rpm_cmd"].to_numpy(float),
+                                  "idle_time": e["idle_time"].to_numpy(float),
+                                  "ambient_temp": e["ambient_temp"].to_numpy(float)})
+            proj = model.table.project(sched, start_temp=float(e["start_temp"].iloc[0]),
+                                       wear=0.0, wear_coefficient=float(model.K_prior[0]),
+                                       hardness=model.hardness)
+            u = model.inputs.iloc[:k]
+            wl = float(np.sum(u["load"].to_numpy() * u["sliding_distance"].to_numpy()))
+            wl_p = float(np.sum(proj["normal_load"].to_numpy() *
+                                proj["sliding_distance"].to_numpy()))
+            off = float(np.mean(u["temperature"].to_numpy() - proj["temperature"].to_numpy()))
+            self._cache[key] = (wl / wl_p if wl_p > 0 else 1.0, off)
+        return self._cache[key]
+
+
+def _corrected(inputs: pd.DataFrame, fix) -> pd.DataFrame:
+    """Future inputs with the load-distance scaled and the temperature shifted by ``fix``
+    (``(ratio, offset)`` of :meth:`ClutchCase.projection_calibration`, or None)."""
+    if fix is None:
+        return inputs
+    return inputs.assign(sliding_distance=inputs["sliding_distance"] * fix[0],
+                         temperature=inputs["temperature"] + fix[1])
 
 
 def clutch_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> FilterProblem:
-    """Model ``"clutch_archard"``: the clutch wear model of the run with stroke measurements;
-    the setting ``K_noise`` (default 0, a static K) lets the coefficient follow a random
-    walk."""
+    """Model ``"clutch_archard"``: the clutch wear model of the run with stroke measurements
+    and a static wear coefficient (the estimators' own model: the exact world's truth)."""
     from wearfilter.estimation import ClutchWearModel
 
-    key = ("clutch_archard", float(settings.get("K_noise", 0.0)))
+    key = ("clutch_archard",)
     if key not in case._cache:
         P = preset(case.preset)
-        model = ClutchWearModel.from_run(case.run, wear_limit=case.wear_limit,
-                                         K_noise=key[1], params=P.params,
-                                         wear_model=P.wear_model, command=P.command)
-        case._cache[key] = model
+        case._cache[key] = ClutchWearModel.from_run(case.run, wear_limit=case.wear_limit,
+                                                    params=P.params, wear_model=P.wear_model,
+                                                    command=P.command)
     model = case._cache[key]
 
     def future(k, belief, rng):
@@ -229,5 +271,93 @@ def clutch_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Fil
                          forecast={"horizon": case.horizon})
 
 
+#: the model forms of ``"clutch_robust"`` averaged by marginal likelihood: name -> K(T)
+ROBUST_FORMS = {"constant_K": False, "thermal_K": True}
+#: the units of the training fleet of ``"clutch_robust"`` (``settings["training_units"]``)
+TRAINING_UNITS = 4
+#: index of the training fleet's root seed under the study seed (never a study unit)
+_TRAIN_INDEX = 2**31 - 1
+
+
+#: learned noise per (source key, study seed, training units), per process
+_LEARNED: dict = {}
+
+
+def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAINING_UNITS
+                         ) -> dict:
+    """Name of each form of :data:`ROBUST_FORMS` -> its
+    :class:`~wearfilter.estimation.LearnedNoise`: the noise intensities learned by maximum
+    marginal likelihood (:func:`~wearfilter.estimation.learn_noise`) from a training fleet
+    of ``n_units`` *other* units of the same source, the runs simulated with the root seed
+    ``run_seed(seed, 2**31 - 1)`` (never one of the study's units) and run to their end.
+    Cached per process (a worker learns once per study and source)."""
+    from wearfilter.estimation import ClutchRobustModel, learn_noise
+
+    n_units = check_int("training_units", n_units, 1)
+    key = (json.dumps(clean_key(source.key_dict()), sort_keys=True), int(seed), n_units)
+    if key not in _LEARNED:
+        P = source.clutch
+        root = run_seed(int(seed), _TRAIN_INDEX)
+        models = [ClutchRobustModel.from_run(source.run(j, root), params=P.params,
+                                             wear_model=P.wear_model, command=P.command,
+                                             wear_limit=source.wear_limit)
+                  for j in range(n_units)]
+        if len(_LEARNED) >= 8:
+            _LEARNED.clear()
+        _LEARNED[key] = {name: learn_noise(models, temperature_dependent=td)
+                         for name, td in ROBUST_FORMS.items()}
+    return _LEARNED[key]
+
+
+def clean_key(d):
+    """``d`` with every value JSON-serialisable (repr of the rest), for cache keys."""
+    if isinstance(d, dict):
+        return {str(k): clean_key(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [clean_key(v) for v in d]
+    if isinstance(d, (str, int, float, bool)) or d is None:
+        return d
+    return repr(d)
+
+
+def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> ModelSet:
+    """Model ``"clutch_robust"``: :class:`~wearfilter.estimation.ClutchRobustModel` (wear,
+    K random walk, K(T), sensor bias random walk, thermal growth) in the forms of
+    :data:`ROBUST_FORMS`, each with the noise learned from a training fleet
+    (:func:`training_fleet_noise`), averaged by marginal likelihood; the particle filter
+    uses a Student-t likelihood (``settings["robust_df"]``, default 4) for the outliers."""
+    from wearfilter.estimation import ClutchRobustModel
+
+    if case.origin is None:
+        raise ValueError("model 'clutch_robust' needs the case's source (ClutchSource.case)")
+    n_train = int(settings.get("training_units", TRAINING_UNITS))
+    key = ("clutch_robust", n_train)
+    if key not in case._cache:
+        learned = training_fleet_noise(case.origin, case.study_seed, n_train)
+        P = preset(case.preset)
+        base = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
+                                          command=P.command, wear_limit=case.wear_limit)
+        case._cache[key] = {name: (base.with_noise(learned[name].noise,
+                                                   temperature_dependent=td), learned[name])
+                            for name, td in ROBUST_FORMS.items()}
+    probs = []
+    for name, (model, learned) in case._cache[key].items():
+        def future(k, belief, rng, model=model):
+            return case.future_usage(model, k, belief.mean, rng,
+                                     {"calibrate_projection": True, **settings})
+
+        diag = {f"{name}_{k}": v for k, v in learned.noise.as_dict().items()}
+        probs.append(FilterProblem(
+            model=model, measurements=np.asarray(model.measurements),
+            inputs=model.inputs.to_dict("records"), future=future,
+            forecast={"horizon": case.horizon},
+            filter_options={"robust_df": float(settings.get("robust_df", 4.0))}
+            if filter_kind == "pf" else {}, diagnostics=diag))
+    return ModelSet(tuple(probs), tuple(ROBUST_FORMS))
+
+
 register_model("clutch_archard", clutch_problem,
                "Monte Carlo Archard clutch wear model, stroke measurements", sources=("clutch",))
+register_model("clutch_robust", robust_problem,
+               "robust clutch wear model (bias, thermal growth, K(T), learned noise), "
+               "averaged over its forms", sources=("clutch",))

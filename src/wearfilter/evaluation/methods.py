@@ -33,10 +33,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from wearfilter.evaluation.cases import Case, FilterProblem, Forecasts
-from wearfilter.evaluation.registry import MODELS, register_method
+from wearfilter.evaluation.registry import MODELS, ModelSet, register_method
 
 __all__ = ["MethodContext", "filter_method", "run_filter", "method_dxs_mc",
-           "method_dxs_stroke", "method_baseline"]
+           "method_dxs_stroke", "method_baseline", "model_weights", "mix_forecasts"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,24 +99,84 @@ def _make_filter(kind: str, prob: FilterProblem, settings: Mapping, rng):
             "ukf": UnscentedKalmanFilter}[kind](prob.model)
 
 
-def filter_method(kind: str):
-    """The method "filter of ``kind`` (kf, ekf, ukf, pf) + ``forecast_rul``"."""
+def _forecast_one(kind, prob, ctx, k, belief, hist, n):
     from wearfilter.prognostics import forecast_rul
+
+    dist = forecast_rul(belief, prob.model, prob.future(k, belief, ctx.rng), n_samples=n,
+                        rng=ctx.rng, **prob.forecast)
+    d = dict(prob.diagnostics)
+    if kind == "pf":
+        d["min_ess"] = float(np.nanmin(hist.ess[:k]))
+    return dist, d
+
+
+def model_weights(logliks, prior) -> np.ndarray:
+    """Posterior probabilities of model forms from their log marginal likelihoods (each
+    form's filter's summed step log-likelihoods) and prior probabilities; steps a filter
+    ignored (``-inf``, NaN) count as 0 for every form."""
+    ll = np.array([float(np.sum(np.where(np.isfinite(v), v, 0.0))) for v in logliks])
+    lw = ll + np.log(np.asarray(prior, dtype=float))
+    w = np.exp(lw - lw.max())
+    return w / w.sum()
+
+
+def mix_forecasts(dists, weights):
+    """The mixture of RUL distributions (one horizon) with the given weights."""
+    from wearfilter.prognostics import RULDistribution
+
+    keep = [(d, float(w)) for d, w in zip(dists, weights) if w > 0]
+    if len(keep) == 1:
+        return keep[0][0]
+    samples = np.concatenate([d.samples for d, _ in keep])
+    cens = np.concatenate([d.censored for d, _ in keep])
+    w = np.concatenate([w * (d.weights if d.weights is not None
+                             else np.full(d.n, 1.0 / d.n)) for d, w in keep])
+    return RULDistribution(samples, cens, keep[0][0].horizon, w)
+
+
+def _averaged(kind, mset, ctx) -> Forecasts:
+    """Bayesian model averaging over the forms of a :class:`ModelSet` (see there)."""
+    n = int(ctx.settings["n_samples"])
+    runs = []
+    for prob in mset.problems:
+        f = _make_filter(kind, prob, ctx.settings, ctx.rng.spawn(1)[0])
+        runs.append((prob, run_filter(f, prob.measurements, prob.inputs, ctx.case.steps)))
+    dists, diags = [], []
+    for k in ctx.case.steps:
+        w = model_weights([h.logliks[:k] for _, h in runs], mset.prior)
+        w = np.where((w >= 1e-3) & (np.round(n * w) >= 1), w, 0.0)
+        w = w / w.sum()
+        d = {}
+        parts = []
+        for (prob, hist), wi in zip(runs, w):
+            d.update(prob.diagnostics)
+            if wi > 0:
+                parts.append(_forecast_one(kind, prob, ctx, k, hist.belief_at(k), hist,
+                                           int(round(n * wi)))[0])
+        if kind == "pf":
+            d["min_ess"] = float(min(np.nanmin(h.ess[:k]) for _, h in runs))
+        dists.append(mix_forecasts(parts, w[w > 0]))
+        d.update({f"weight_{name}": float(wi) for name, wi in zip(mset.names, w)})
+        diags.append(d)
+    return Forecasts(dists, diags)
+
+
+def filter_method(kind: str):
+    """The method "filter of ``kind`` (kf, ekf, ukf, pf) + ``forecast_rul``"; on a
+    :class:`~wearfilter.evaluation.ModelSet` the model-averaged forecast."""
 
     def method(ctx: MethodContext) -> Forecasts:
         prob = ctx.problem(kind)
+        if isinstance(prob, ModelSet):
+            return _averaged(kind, prob, ctx)
         # the filter draws from its own child stream, the forecasts from ctx.rng
         f = _make_filter(kind, prob, ctx.settings, ctx.rng.spawn(1)[0])
         hist = run_filter(f, prob.measurements, prob.inputs, ctx.case.steps)
         dists, diags = [], []
         for k in ctx.case.steps:
-            b = hist.belief_at(k)
-            dists.append(forecast_rul(b, prob.model, prob.future(k, b, ctx.rng),
-                                      n_samples=int(ctx.settings["n_samples"]), rng=ctx.rng,
-                                      **prob.forecast))
-            d = dict(prob.diagnostics)
-            if kind == "pf":
-                d["min_ess"] = float(np.nanmin(hist.ess[:k]))
+            dist, d = _forecast_one(kind, prob, ctx, k, hist.belief_at(k), hist,
+                                    int(ctx.settings["n_samples"]))
+            dists.append(dist)
             diags.append(d)
         return Forecasts(dists, diags)
 

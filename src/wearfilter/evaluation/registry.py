@@ -13,8 +13,9 @@ study (simulated clutch runs or a user's degradation data) looks it up here::
                     "straight-line extrapolation", sources=("data",))
 
 A **model** is what a filter method filters with: ``build(case, settings) ->
-FilterProblem`` (state-space model, measurements, inputs, how to forecast).  Filter methods
-take the setting ``model`` (default: the source's own model) naming an entry of
+FilterProblem`` (state-space model, measurements, inputs, how to forecast), or a
+:class:`ModelSet` of several forms that the filter methods average by marginal likelihood.
+Filter methods take the setting ``model`` (default: the source's own model) naming an entry of
 :data:`MODELS`, so a user's state-space model runs through the built-in filters with
 ``register_model("quadratic", build, sources=("data",))`` and
 ``settings={"kf": {"model": "quadratic"}}``.
@@ -33,8 +34,8 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
-__all__ = ["Method", "ModelBuilder", "METHODS", "MODELS", "register_method", "register_model",
-           "SOURCE_KINDS"]
+__all__ = ["Method", "ModelBuilder", "ModelSet", "METHODS", "MODELS", "register_method",
+           "register_model", "SOURCE_KINDS"]
 
 #: the kinds of data source a study can run on
 SOURCE_KINDS = ("clutch", "data")
@@ -73,6 +74,39 @@ class ModelBuilder:
     build: Callable
     description: str = ""
     sources: tuple = SOURCE_KINDS
+
+
+@dataclass(frozen=True)
+class ModelSet:
+    """Several model forms of one case, for Bayesian model averaging: a model builder may
+    return one instead of a single ``FilterProblem``.  The filter methods run a filter on
+    each form, weight the forms by ``prior`` times their marginal likelihood of the readings
+    seen so far, and mix the forms' forecasts by those weights.
+
+    Attributes
+    ----------
+    problems : tuple of FilterProblem
+        One per form.
+    names : tuple of str
+        Their names (diagnostic columns ``weight_<name>``).
+    prior : tuple of float, optional
+        Prior probabilities of the forms (default: equal).
+    """
+
+    problems: tuple
+    names: tuple
+    prior: tuple | None = None
+
+    def __post_init__(self) -> None:
+        n = len(self.problems)
+        if n == 0 or len(self.names) != n:
+            raise ValueError(f"ModelSet has {n} problems and {len(self.names)} names: "
+                             "expected at least one problem and one name per problem")
+        p = (1.0 / n,) * n if self.prior is None else tuple(float(v) for v in self.prior)
+        if len(p) != n or any(not v > 0 for v in p):
+            raise ValueError(f"prior = {self.prior!r} is invalid: expected {n} positive "
+                             "probabilities")
+        object.__setattr__(self, "prior", tuple(v / sum(p) for v in p))
 
 
 METHODS: dict[str, Method] = {}

@@ -1,0 +1,196 @@
+"""Noise intensities of the robust clutch model learned from a training fleet.
+
+Overview
+--------
+The random walk of the wear coefficient ``K_walk``, the stroke noise ``stroke_sd``, the
+random walk of the sensor bias ``bias_walk`` and the fleet-level scale of the coefficient
+``K_scale`` of :class:`~wearfilter.estimation.ClutchRobustModel` are chosen by **maximum
+marginal likelihood** over a training fleet of *other* units (run to failure in the past):
+
+.. math:: \\hat\\theta = \\arg\\max_\\theta \\sum_{u} \\log p_\\theta(y^{(u)}_{1:T_u}),
+
+with each unit's log-likelihood the Kalman filter's prediction-error decomposition
+:math:`\\sum_t \\log N(\\nu_t; 0, S_t)` on the model's linear-Gaussian summary (exact for it),
+the innovation gate of the filters (readings more than ``gate`` standard deviations away are
+outliers and skipped, as the filters skip them) and NaN readings skipped.  The search is
+Nelder-Mead on the logarithms of the four intensities; the recursion is compiled, so a
+training fleet of a few thousand readings is learned in well under a second.
+
+Why a training fleet, not per unit online: early in a life a unit has seen too few readings
+to tell a drifting coefficient from noise, which is when forecasts need the intensities
+most; a fleet of sister units gives them from the first engagement, and the per-unit
+information still enters through the filter's states.
+
+The recommended import is::
+
+    from wearfilter.estimation import learn_noise, LearnedNoise
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from wearfilter.estimation.clutch_robust import ClutchRobustModel, RobustNoise
+from wearfilter.estimation.kalman_core import DEFAULT_GATE
+
+__all__ = ["learn_noise", "LearnedNoise", "unit_loglik", "unit_arrays"]
+
+_LOG_2PI = math.log(2.0 * math.pi)
+#: bounds of the log-intensities (K_walk and bias_walk relative to their scales)
+_LOG_BOUNDS = (-12.0, 3.0)
+
+
+@dataclass(frozen=True)
+class LearnedNoise:
+    """The result of :func:`learn_noise`.
+
+    Attributes
+    ----------
+    noise : RobustNoise
+        The maximum-likelihood intensities.
+    loglik : float
+        The training fleet's log-likelihood at them.
+    n_units, n_readings : int
+        Size of the training fleet.
+    temperature_dependent : bool
+        The model form they were learned for.
+    """
+
+    noise: RobustNoise
+    loglik: float
+    n_units: int
+    n_readings: int
+    temperature_dependent: bool
+
+    def as_dict(self) -> dict:
+        return {**self.noise.as_dict(), "loglik": self.loglik, "n_units": self.n_units,
+                "n_readings": self.n_readings,
+                "temperature_dependent": self.temperature_dependent}
+
+
+def unit_arrays(model: ClutchRobustModel) -> tuple[np.ndarray, ...]:
+    """(gain [m], T - T_ref [K], T_r - T_cal [K], readings [m]) of a model's attached run."""
+    if model.inputs is None or model.measurements is None:
+        raise ValueError("model has no run attached: build it with ClutchRobustModel.from_run")
+    u = model.inputs
+    g = model._scale * u["load"].to_numpy(float) * u["sliding_distance"].to_numpy(float)
+    dT = u["temperature"].to_numpy(float) - model.prior.T_ref
+    hr = u["reading_temp"].to_numpy(float) - model.prior.T_cal
+    hr = np.where(np.isfinite(hr), hr, 0.0)
+    y = np.asarray(model.measurements, dtype=float)[:, 0]
+    return g, dT, hr, y
+
+
+@numba.njit(cache=True, nogil=True)
+def _kf_loglik(g, dT, hr, y, x0, P0, km, vm, qK2, qb2, R, td, gate):  # pragma: no cover
+    """Kalman log-likelihood of one unit on the robust model's summary (see Overview)."""
+    x = x0.copy()
+    P = P0.copy()
+    d = 5
+    total = 0.0
+    for t in range(g.size):
+        # predict: x = F x, P = F P F' + Q (F = I + e_0 (g e_1 + g dT e_2)')
+        f1 = g[t]
+        f2 = g[t] * dT[t] if td else 0.0
+        x[0] += f1 * x[1] + f2 * x[2]
+        row = np.empty(d)
+        for j in range(d):
+            row[j] = P[0, j] + f1 * P[1, j] + f2 * P[2, j]
+        p00 = row[0] + f1 * row[1] + f2 * row[2]
+        for j in range(d):
+            P[0, j] = row[j]
+            P[j, 0] = row[j]
+        P[0, 0] = p00
+        k = km + (x[2] * dT[t] if td else 0.0)
+        k = max(k, 0.0)
+        P[0, 0] += g[t] * g[t] * k * k * vm
+        P[1, 1] += qK2
+        P[3, 3] += qb2
+        if not math.isfinite(y[t]):
+            continue
+        # update with h = [1, 0, 0, 1, -hr]
+        h = np.zeros(d)
+        h[0] = 1.0
+        h[3] = 1.0
+        h[4] = -hr[t]
+        ph = P @ h
+        S = h @ ph + R
+        nu = y[t] - h @ x
+        if S <= 0.0 or not math.isfinite(S):
+            return -np.inf
+        if abs(nu) > gate * math.sqrt(S):
+            continue
+        total += -0.5 * (nu * nu / S + math.log(S) + _LOG_2PI)
+        K = ph / S
+        x += K * nu
+        # Joseph form P = (I - K h') P (I - K h')' + K R K'
+        A = np.eye(d) - np.outer(K, h)
+        P = A @ P @ A.T + np.outer(K, K) * R
+        P = 0.5 * (P + P.T)
+    return total
+
+
+def unit_loglik(model: ClutchRobustModel, arrays=None, *,
+                gate: float = DEFAULT_GATE) -> float:
+    """The Kalman log-likelihood of the run attached to ``model`` (compiled; the same
+    recursion as :class:`~wearfilter.estimation.KalmanFilter` on the model, to rounding)."""
+    g, dT, hr, y = unit_arrays(model) if arrays is None else arrays
+    b = model.initial_belief()
+    n = model.noise
+    return float(_kf_loglik(g, dT, hr, y, np.array(b.mean), np.array(b.cov),
+                            model.K_prior[0], model._vm, n.K_walk ** 2, n.bias_walk ** 2,
+                            n.stroke_sd ** 2, model.temperature_dependent, float(gate)))
+
+
+def _noise(theta: np.ndarray, k_ref: float) -> RobustNoise:
+    t = np.clip(theta, *_LOG_BOUNDS)
+    return RobustNoise(K_walk=k_ref * 1e-3 * math.exp(t[0]), stroke_sd=20e-6 * math.exp(t[1]),
+                       bias_walk=1e-6 * math.exp(t[2]), K_scale=math.exp(t[3]))
+
+
+def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: bool = True,
+                gate: float = DEFAULT_GATE, max_evals: int = 400) -> LearnedNoise:
+    """Maximum-marginal-likelihood noise intensities over a training fleet.
+
+    Parameters
+    ----------
+    models : sequence of ClutchRobustModel
+        One model per training unit, each with its run attached (:meth:`from_run`).
+    temperature_dependent : bool
+        The model form to learn them for.
+    gate : float
+        Innovation gate of the likelihood [standard deviations] (the filters' default).
+    max_evals : int
+        Budget of likelihood evaluations of the Nelder-Mead search.
+
+    Returns
+    -------
+    LearnedNoise
+    """
+    from scipy.optimize import minimize
+
+    ms = [m.with_noise(m.noise, temperature_dependent=temperature_dependent) for m in models]
+    if not ms:
+        raise ValueError("models is empty: expected at least one training unit")
+    arrays = [unit_arrays(m) for m in ms]
+    k_ref = ms[0].K_prior[0] / ms[0].noise.K_scale
+
+    def nll(theta):
+        noise = _noise(theta, k_ref)
+        tot = 0.0
+        for m, a in zip(ms, arrays):
+            tot += unit_loglik(m.with_noise(noise), a, gate=gate)
+        return -tot if math.isfinite(tot) else 1e300
+
+    x0 = np.array([0.0, 0.0, -1.0, 0.0])
+    res = minimize(nll, x0, method="Nelder-Mead",
+                   options={"maxfev": int(max_evals), "xatol": 1e-3, "fatol": 1e-3,
+                            "initial_simplex": x0 + np.vstack([np.zeros(4), np.eye(4)])})
+    noise = _noise(res.x, k_ref)
+    n_read = int(sum(np.isfinite(a[3]).sum() for a in arrays))
+    return LearnedNoise(noise, -float(res.fun), len(ms), n_read, temperature_dependent)

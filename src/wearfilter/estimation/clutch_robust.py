@@ -1,0 +1,402 @@
+"""A clutch wear model for a world the estimator does not know: bias, thermal growth, K(T).
+
+Overview
+--------
+:class:`ClutchRobustModel` tracks ``x = [wear, K, K_T, bias, expansion]`` over engagements:
+
+* ``wear`` [m] -- the stack-thickness loss;
+* ``K`` [-] -- the wear coefficient at the reference temperature ``T_ref``, a random walk
+  with standard deviation ``noise.K_walk`` per engagement (drift of the wear rate: a
+  protective layer, a changing friction regime);
+* ``K_T`` [1/K] -- the linear temperature sensitivity of the wear coefficient, a static
+  parameter: the coefficient of engagement ``k`` is ``K + K_T (T_k - T_ref)`` with ``T_k``
+  the virtual peak plate temperature of the engagement (0 and no variance in the
+  constant-``K`` form, ``temperature_dependent=False``);
+* ``bias`` [m] -- the stroke sensor's calibration offset, a random walk with standard
+  deviation ``noise.bias_walk`` per engagement;
+* ``expansion`` [m/K] -- the thermal growth of the stack per kelvin of plate temperature at
+  the reading, a static parameter.
+
+Transition (engagement ``k``, Archard gain ``g_k = N_if W L / (3 H0 A_face)``)::
+
+    wear' = wear + g_k (K + K_T (T_k - T_ref)) s_k (1 + e_W) (1 + e_L)
+    K'    = K + q_K eps,      bias' = bias + q_b eps,      K_T, expansion static
+
+Measurement (the stroke growth read at the next contact, plate temperature ``T_r`` then)::
+
+    y = wear + bias - expansion (T_r - T_cal) + v,     v ~ N(0, stroke_sd^2)
+
+The model is linear in the state, so the Kalman filter is exact on its two-moment summary
+(``F(u)``, ``H(u)``, ``Q(u)`` at the prior mean of ``K``, ``R``); the particle filter uses the
+multiplicative Monte Carlo increment, a floor of the coefficient at zero and (by default in
+the studies) a Student-t likelihood for the outliers.  Forecasts (:meth:`propagate`)
+continue the random walk of ``K`` into the future and never see the bias or the thermal
+growth: those are measurement effects.  ``T_r`` is the step input ``reading_temp``
+(:func:`reading_temperatures`: the virtual peak temperature cooled over the idle time).
+
+The noise intensities are not set by hand: :mod:`wearfilter.estimation.clutch_learn` learns
+them from a training fleet by maximum marginal likelihood.
+
+The recommended import is::
+
+    from wearfilter.estimation import ClutchRobustModel, RobustNoise
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from wearfilter.estimation.beliefs import GaussianBelief
+from wearfilter.estimation.clutch_parts import (
+    PRIOR_SEED,
+    engagement_table,
+    future_inputs,
+    relative_variance,
+    run_data,
+    wear_conditions,
+)
+from wearfilter.estimation.ssm import Inputs, StateSpaceModel
+from wearfilter.util import RNGLike, as_generator, check_int, check_nonnegative, check_positive
+
+__all__ = ["ClutchRobustModel", "RobustNoise", "RobustPrior", "reading_temperatures",
+           "ROBUST_STATES"]
+
+#: the states of :class:`ClutchRobustModel`, in order
+ROBUST_STATES = ("wear", "K", "K_T", "bias", "expansion")
+
+
+@dataclass(frozen=True)
+class RobustNoise:
+    """Noise intensities of :class:`ClutchRobustModel` (learned, see ``clutch_learn``).
+
+    Attributes
+    ----------
+    K_walk : float [-]
+        Standard deviation of the random walk of ``K`` per engagement.
+    stroke_sd : float [m]
+        Standard deviation of the stroke reading noise.
+    bias_walk : float [m]
+        Standard deviation of the random walk of the sensor bias per engagement.
+    K_scale : float [-]
+        Prior mean of ``K`` relative to the wear model's prior mean (a fleet-level level
+        shift of the coefficient, e.g. a wear-rate multiplier the model does not have).
+    """
+
+    K_walk: float = 0.0
+    stroke_sd: float = 20e-6
+    bias_walk: float = 0.0
+    K_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_nonnegative("K_walk", self.K_walk, "-")
+        check_positive("stroke_sd", self.stroke_sd, "m")
+        check_nonnegative("bias_walk", self.bias_walk, "m")
+        check_positive("K_scale", self.K_scale, "-")
+
+    def as_dict(self) -> dict:
+        return {"K_walk": self.K_walk, "stroke_sd": self.stroke_sd,
+                "bias_walk": self.bias_walk, "K_scale": self.K_scale}
+
+
+@dataclass(frozen=True)
+class RobustPrior:
+    """Prior of the augmented states (what an engineer knows before any reading).
+
+    Attributes
+    ----------
+    K_T_rel_sd : float [1/K]
+        Prior sd of ``K_T`` relative to the prior mean of ``K`` (0.01: a coefficient that may
+        change by about 1 % per kelvin).
+    bias_sd : float [m]
+        Prior sd of the initial calibration offset.
+    expansion_mean, expansion_sd : float [m/K]
+        Prior mean and sd of the thermal growth of the stroke per kelvin.
+    T_ref : float [K]
+        Reference temperature of ``K``.
+    T_cal : float [K]
+        Temperature at which the stroke sensor was calibrated.
+    """
+
+    K_T_rel_sd: float = 0.01
+    bias_sd: float = 50e-6
+    expansion_mean: float = 0.0
+    expansion_sd: float = 3e-6
+    T_ref: float = 350.0
+    T_cal: float = 293.15
+
+    def __post_init__(self) -> None:
+        check_nonnegative("K_T_rel_sd", self.K_T_rel_sd, "1/K")
+        check_nonnegative("bias_sd", self.bias_sd, "m")
+        check_nonnegative("expansion_sd", self.expansion_sd, "m/K")
+        check_positive("T_ref", self.T_ref, "K")
+        check_positive("T_cal", self.T_cal, "K")
+
+
+def reading_temperatures(run, params) -> np.ndarray:
+    """Estimated plate temperature [K] at each reading of :func:`run_data` (row ``k``: the
+    contact of engagement ``k + 1``): the virtual peak temperature of engagement ``k`` cooled
+    over its idle time toward the ambient temperature (the last row repeats the one
+    before)."""
+    from wearfilter.clutch import cool_down
+
+    e = run.engagements
+    t = cool_down(params, e["peak_temp_virtual"].to_numpy(float),
+                  e["ambient_temp"].to_numpy(float), e["idle_time"].to_numpy(float))
+    return np.asarray(t, dtype=float)
+
+
+class ClutchRobustModel(StateSpaceModel):
+    """The augmented clutch wear model of the module Overview.
+
+    Parameters
+    ----------
+    params : ClutchParams, optional
+        The clutch (interfaces, face area).
+    wear_model : MonteCarloArchard, optional
+        Its path laws give the prior of ``K`` (:func:`wear_coefficient_prior`), its
+        engagement laws the multiplicative noise.
+    noise : RobustNoise, optional
+        The noise intensities (learned ones in the studies).
+    prior : RobustPrior, optional
+        Prior of the augmented states.
+    temperature_dependent : bool
+        Whether ``K_T`` is free (prior sd ``prior.K_T_rel_sd`` times the mean of ``K``) or 0.
+    wear_limit : float [m]
+        Failure threshold on the wear state.
+    hardness : float [Pa]
+        Nominal hardness H0.
+    K_prior : (mean, sd), optional
+        Prior mean and sd of ``K`` before ``noise.K_scale`` (default: the wear model's).
+    command : EngagementCommand, optional
+        Valve command (conditions table of the forecasts).
+    inputs, measurements_data, truth : optional
+        The run's inputs (with ``reading_temp``), readings and truth (:meth:`from_run`).
+    """
+
+    def __init__(self, params=None, wear_model=None, *, noise: RobustNoise | None = None,
+                 prior: RobustPrior | None = None, temperature_dependent: bool = True,
+                 wear_limit: float = 3.5e-3, hardness: float = 1.0e9,
+                 K_prior: tuple[float, float] | None = None, command=None,
+                 inputs: pd.DataFrame | None = None,
+                 measurements_data: np.ndarray | None = None, truth: dict | None = None,
+                 prior_rng: RNGLike = PRIOR_SEED) -> None:
+        from wearfilter.clutch import ClutchParams, EngagementCommand
+        from wearfilter.estimation.clutch_parts import wear_coefficient_prior
+        from wearfilter.wear import MonteCarloArchard
+
+        self.params = ClutchParams() if params is None else params
+        self.command = EngagementCommand() if command is None else command
+        self.wear_model = MonteCarloArchard() if wear_model is None else wear_model
+        self.noise = RobustNoise() if noise is None else noise
+        self.prior = RobustPrior() if prior is None else prior
+        self.temperature_dependent = bool(temperature_dependent)
+        self.wear_limit = check_positive("wear_limit", wear_limit, "m")
+        self.hardness = check_positive("hardness", hardness, "Pa")
+        self.inputs, self.measurements, self.truth = inputs, measurements_data, dict(truth or {})
+        self._eng = {p.name: p for p in self.wear_model.parameters.scoped("engagement")
+                     if p.name in ("scatter", "load_error", "distance_error")}
+        self._vm = relative_variance(self._eng)
+        self._scale = self.params.n_interfaces / (3.0 * self.hardness * self.params.face_area)
+        if K_prior is None:
+            K_prior = wear_coefficient_prior(self.wear_model, self.params, self.hardness,
+                                             rng=prior_rng)
+        km = check_positive("K_prior mean", K_prior[0], "-") * self.noise.K_scale
+        ks = check_positive("K_prior sd", K_prior[1], "-") * self.noise.K_scale
+        self.K_prior = (km, ks)
+        pr = self.prior
+        kt_sd = pr.K_T_rel_sd * km if self.temperature_dependent else 0.0
+        mean = np.array([0.0, km, 0.0, 0.0, pr.expansion_mean])
+        cov = np.diag(np.square([0.0, ks, kt_sd, pr.bias_sd, pr.expansion_sd]))
+        self._belief0 = GaussianBelief(mean, cov, ROBUST_STATES)
+        static = ["K_T", "expansion"] + (["K"] if self.noise.K_walk == 0 else [])
+        super().__init__(state_names=ROBUST_STATES, state_units=("m", "-", "1/K", "m", "m/K"),
+                         measurement_names=("stroke_growth",), measurement_units=("m",),
+                         static_states=static, threshold=("wear", self.wear_limit))
+
+    # -- construction -----------------------------------------------------------------------
+    @classmethod
+    def from_run(cls, run, *, params=None, wear_model=None, **kw) -> ClutchRobustModel:
+        """The model with a run's measured inputs (plus ``reading_temp``) and stroke readings
+        attached (see :func:`~wearfilter.estimation.clutch_parts.run_data`)."""
+        from wearfilter.clutch import ClutchParams
+
+        p = params or ClutchParams(gap_new=float(run.truth.get("gap_new", 2e-3)))
+        inputs, data = run_data(run, ("stroke",), p)
+        inputs = inputs.assign(reading_temp=reading_temperatures(run, p))
+        kw.setdefault("wear_limit", run.truth.get("wear_limit", 3.5e-3))
+        return cls(p, wear_model, inputs=inputs, measurements_data=data, truth=run.truth,
+                   **kw)
+
+    def with_noise(self, noise: RobustNoise, *, temperature_dependent: bool | None = None
+                   ) -> ClutchRobustModel:
+        """The same model and data with other noise intensities (or model form)."""
+        td = self.temperature_dependent if temperature_dependent is None else temperature_dependent
+        base = (self.K_prior[0] / self.noise.K_scale, self.K_prior[1] / self.noise.K_scale)
+        return ClutchRobustModel(self.params, self.wear_model, noise=noise, prior=self.prior,
+                                 temperature_dependent=td, wear_limit=self.wear_limit,
+                                 hardness=self.hardness, K_prior=base, command=self.command,
+                                 inputs=self.inputs, measurements_data=self.measurements,
+                                 truth=self.truth)
+
+    # -- prior ------------------------------------------------------------------------------
+    def initial_belief(self) -> GaussianBelief:
+        return self._belief0
+
+    def sample_initial(self, n: int, *, rng: RNGLike = None) -> np.ndarray:
+        """Initial cloud: wear 0, log-normal ``K`` with the prior mean and sd, Gaussian
+        ``K_T``, bias and expansion."""
+        g = as_generator(rng)
+        n = check_int("n", n, 1)
+        km, ks = self.K_prior
+        s = math.sqrt(math.log1p((ks / km) ** 2))
+        sd = np.sqrt(np.diag(self._belief0.cov))
+        z = g.standard_normal((n, 3))
+        return np.column_stack([np.zeros(n), g.lognormal(math.log(km) - 0.5 * s * s, s, n),
+                                sd[2] * z[:, 0], sd[3] * z[:, 1],
+                                self.prior.expansion_mean + sd[4] * z[:, 2]])
+
+    # -- process ----------------------------------------------------------------------------
+    def _gain(self, u: Inputs) -> float:
+        """g = N_if W L / (3 H0 A_face) [m] per unit K."""
+        if not u:
+            return 0.0
+        return self._scale * float(u["load"]) * float(u["sliding_distance"])
+
+    def _dT(self, u: Inputs) -> float:
+        return float(u["temperature"]) - self.prior.T_ref if u else 0.0
+
+    def F(self, u: Inputs = None) -> np.ndarray:
+        """Transition matrix: identity with ``wear += g K + g (T - T_ref) K_T``."""
+        F = np.eye(5)
+        g = self._gain(u)
+        F[0, 1] = g
+        F[0, 2] = g * self._dT(u) if self.temperature_dependent else 0.0
+        return F
+
+    def transition_mean(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
+        return self._states(x) @ self.F(u).T
+
+    def transition_jacobian(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
+        return self.F(u)
+
+    def process_cov(self, x_mean: np.ndarray, u: Inputs = None) -> np.ndarray:
+        """diag(g^2 K_u^2 V_m, K_walk^2, 0, bias_walk^2, 0), ``K_u`` the coefficient of the
+        engagement at the prior mean of ``K`` and the mean ``K_T``."""
+        g = self._gain(u)
+        k = self.K_prior[0] + (float(np.asarray(x_mean)[2]) * self._dT(u)
+                               if self.temperature_dependent else 0.0)
+        k = max(k, 0.0)
+        return np.diag([g * g * k * k * self._vm, self.noise.K_walk ** 2, 0.0,
+                        self.noise.bias_walk ** 2, 0.0])
+
+    def Q(self, u: Inputs = None) -> np.ndarray:
+        """Process covariance at the prior mean (the Kalman filter's view)."""
+        return self.process_cov(self._belief0.mean, u)
+
+    def _coefficient(self, x: np.ndarray, temps) -> np.ndarray:
+        """Coefficient ``max(K + K_T (T - T_ref), 0)`` per step and path."""
+        k = x[..., 1]
+        if self.temperature_dependent:
+            k = k + x[..., 2] * (np.asarray(temps, dtype=float) - self.prior.T_ref)
+        return np.maximum(k, 0.0)
+
+    def _multiplier(self, shape, g, measured: bool) -> np.ndarray:
+        """The multiplicative engagement noise ``s (1 + e_W) (1 + e_L)`` (sensor errors only
+        for measured inputs)."""
+        out = np.ones(shape)
+        for name, p in self._eng.items():
+            if name == "scatter":
+                out *= p.sample(shape, g)
+            elif measured:
+                out *= np.maximum(1.0 + p.sample(shape, g), 0.0)
+        return out
+
+    def transition(self, x: np.ndarray, u: Inputs = None, *, rng: RNGLike = None,
+                   eps=None) -> np.ndarray:
+        """Monte Carlo step of the cloud: multiplicative wear increment, random walks."""
+        x = self._states(x)
+        g = as_generator(rng)
+        out = x.copy()
+        n = x.shape[0]
+        if u:
+            k = self._coefficient(x, u["temperature"])
+            out[:, 0] += self._gain(u) * k * self._multiplier(n, g, True)
+        if self.noise.K_walk > 0:
+            out[:, 1] += self.noise.K_walk * g.standard_normal(n)
+        if self.noise.bias_walk > 0:
+            out[:, 3] += self.noise.bias_walk * g.standard_normal(n)
+        return out
+
+    def propagate(self, x: np.ndarray, inputs: Sequence[Inputs], *,
+                  rng: RNGLike = None) -> np.ndarray:
+        """Forecast of ``T`` steps at once (T, n, 5): predicted conditions (no sensor
+        errors), the random walk of ``K`` continued, the measurement states held."""
+        x = self._states(x)
+        us = list(inputs)
+        g = as_generator(rng)
+        n, T = x.shape[0], len(us)
+        out = np.repeat(x[None], T, axis=0)
+        if not T:
+            return out
+        cond = wear_conditions(us, self.params)
+        gain = self._scale * cond.load * cond.sliding_distance
+        if self.noise.K_walk > 0:
+            steps = self.noise.K_walk * g.standard_normal((T, n))
+            cum = np.cumsum(steps, axis=0)
+            out[:, :, 1] = x[None, :, 1] + cum
+            K_before = out[:, :, 1] - steps
+        else:
+            K_before = np.broadcast_to(x[None, :, 1], (T, n))
+        k = K_before
+        if self.temperature_dependent:
+            k = k + x[None, :, 2] * (cond.temperature[:, None] - self.prior.T_ref)
+        k = np.maximum(k, 0.0)
+        dh = gain[:, None] * k * self._multiplier((T, n), g, False)
+        out[:, :, 0] = x[None, :, 0] + np.cumsum(dh, axis=0)
+        return out
+
+    # -- measurement ------------------------------------------------------------------------
+    def _h_row(self, u: Inputs) -> np.ndarray:
+        tr = float(u.get("reading_temp", np.nan)) if u else np.nan
+        dt = 0.0 if not math.isfinite(tr) else tr - self.prior.T_cal
+        return np.array([[1.0, 0.0, 0.0, 1.0, -dt]])
+
+    def H(self, u: Inputs = None) -> np.ndarray:
+        """Measurement matrix ``[1, 0, 0, 1, -(T_r - T_cal)]``."""
+        return self._h_row(u)
+
+    def measure(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
+        return self._states(x) @ self._h_row(u).T
+
+    def measurement_jacobian(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
+        return self._h_row(u)
+
+    def measurement_cov(self, u: Inputs = None) -> np.ndarray:
+        return np.array([[self.noise.stroke_sd ** 2]])
+
+    def R(self, u: Inputs = None) -> np.ndarray:
+        return self.measurement_cov(u)
+
+    @property
+    def is_linear_gaussian(self) -> bool:
+        """The two-moment summary is linear-Gaussian (the Kalman filter is exact on it)."""
+        return True
+
+    # -- future usage -----------------------------------------------------------------------
+    @property
+    def table(self):
+        """The engagement-conditions table (cached per clutch)."""
+        return engagement_table(self.params, self.command, max(6e-3, 1.2 * self.wear_limit))
+
+    def future_inputs(self, usage, n_steps: int, x_mean=None, *, start: int = 0,
+                      start_temp: float | None = None, seed: int = 0) -> pd.DataFrame:
+        """Inputs of ``n_steps`` future engagements under a usage profile, walked through the
+        conditions table from the mean wear and the coefficient at ``T_ref``."""
+        xm = self._belief0.mean if x_mean is None else np.asarray(x_mean, dtype=float)
+        return future_inputs(self.table, usage, n_steps, xm[:2], self.hardness, start=start,
+                             start_temp=start_temp, seed=seed)
