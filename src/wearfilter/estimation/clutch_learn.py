@@ -57,7 +57,7 @@ class LearnedNoise:
         The training fleet's log-likelihood at them.
     n_units, n_readings : int
         Size of the training fleet.
-    temperature_dependent : bool
+    temperature_dependent, running_in : bool
         The model form they were learned for.
     """
 
@@ -66,15 +66,18 @@ class LearnedNoise:
     n_units: int
     n_readings: int
     temperature_dependent: bool
+    running_in: bool = True
 
     def as_dict(self) -> dict:
         return {**self.noise.as_dict(), "loglik": self.loglik, "n_units": self.n_units,
                 "n_readings": self.n_readings,
-                "temperature_dependent": self.temperature_dependent}
+                "temperature_dependent": self.temperature_dependent,
+                "running_in": self.running_in}
 
 
 def unit_arrays(model: ClutchRobustModel) -> tuple[np.ndarray, ...]:
-    """(gain [m], T - T_ref [K], T_r - T_cal [K], readings [m]) of a model's attached run."""
+    """(gain [m], T - T_ref [K], T_r - T_cal [K], readings [m], engagement count [-]) of a
+    model's attached run."""
     if model.inputs is None or model.measurements is None:
         raise ValueError("model has no run attached: build it with ClutchRobustModel.from_run")
     u = model.inputs
@@ -83,30 +86,33 @@ def unit_arrays(model: ClutchRobustModel) -> tuple[np.ndarray, ...]:
     hr = u["reading_temp"].to_numpy(float) - model.prior.T_cal
     hr = np.where(np.isfinite(hr), hr, 0.0)
     y = np.asarray(model.measurements, dtype=float)[:, 0]
-    return g, dT, hr, y
+    return g, dT, hr, y, u["engagement"].to_numpy(float)
 
 
 @numba.njit(cache=True, nogil=True)
-def _kf_loglik(g, dT, hr, y, x0, P0, km, vm, qK2, qb2, R, td, gate):  # pragma: no cover
-    """Kalman log-likelihood of one unit on the robust model's summary (see Overview)."""
+def _kf_loglik(g, dT, hr, y, n, x0, P0, km, vm, qK2, qb2, R, td, tau, gate
+               ):  # pragma: no cover
+    """Kalman log-likelihood of one unit on the robust model's summary (see Overview);
+    ``td``: temperature-dependent form, ``tau`` > 0: running-in with that time constant."""
     x = x0.copy()
     P = P0.copy()
-    d = 5
+    d = 6
     total = 0.0
     for t in range(g.size):
-        # predict: x = F x, P = F P F' + Q (F = I + e_0 (g e_1 + g dT e_2)')
+        # predict: x = F x, P = F P F' + Q (F = I + e_0 (g e_1 + g dT e_2 + g ph e_5)')
         f1 = g[t]
         f2 = g[t] * dT[t] if td else 0.0
-        x[0] += f1 * x[1] + f2 * x[2]
+        f5 = g[t] * math.exp(-n[t] / tau) if tau > 0.0 else 0.0
+        x[0] += f1 * x[1] + f2 * x[2] + f5 * x[5]
         row = np.empty(d)
         for j in range(d):
-            row[j] = P[0, j] + f1 * P[1, j] + f2 * P[2, j]
-        p00 = row[0] + f1 * row[1] + f2 * row[2]
+            row[j] = P[0, j] + f1 * P[1, j] + f2 * P[2, j] + f5 * P[5, j]
+        p00 = row[0] + f1 * row[1] + f2 * row[2] + f5 * row[5]
         for j in range(d):
             P[0, j] = row[j]
             P[j, 0] = row[j]
         P[0, 0] = p00
-        k = km + (x[2] * dT[t] if td else 0.0)
+        k = km + (x0[2] * dT[t] if td else 0.0)
         k = max(k, 0.0)
         P[0, 0] += g[t] * g[t] * k * k * vm
         P[1, 1] += qK2
@@ -139,30 +145,34 @@ def unit_loglik(model: ClutchRobustModel, arrays=None, *,
                 gate: float = DEFAULT_GATE) -> float:
     """The Kalman log-likelihood of the run attached to ``model`` (compiled; the same
     recursion as :class:`~wearfilter.estimation.KalmanFilter` on the model, to rounding)."""
-    g, dT, hr, y = unit_arrays(model) if arrays is None else arrays
+    g, dT, hr, y, eng = unit_arrays(model) if arrays is None else arrays
     b = model.initial_belief()
     n = model.noise
-    return float(_kf_loglik(g, dT, hr, y, np.array(b.mean), np.array(b.cov),
+    tau = n.run_in if model.running_in else 0.0
+    return float(_kf_loglik(g, dT, hr, y, eng, np.array(b.mean), np.array(b.cov),
                             model.K_prior[0], model._vm, n.K_walk ** 2, n.bias_walk ** 2,
-                            n.stroke_sd ** 2, model.temperature_dependent, float(gate)))
+                            n.stroke_sd ** 2, model.temperature_dependent, tau, float(gate)))
 
 
 def _noise(theta: np.ndarray, k_ref: float) -> RobustNoise:
     t = np.clip(theta, *_LOG_BOUNDS)
+    run_in = 200.0 * math.exp(t[4]) if t.size > 4 else 200.0
     return RobustNoise(K_walk=k_ref * 1e-3 * math.exp(t[0]), stroke_sd=20e-6 * math.exp(t[1]),
-                       bias_walk=1e-6 * math.exp(t[2]), K_scale=math.exp(t[3]))
+                       bias_walk=1e-6 * math.exp(t[2]), K_scale=math.exp(t[3]), run_in=run_in)
 
 
 def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: bool = True,
-                gate: float = DEFAULT_GATE, max_evals: int = 400) -> LearnedNoise:
+                running_in: bool = True, gate: float = DEFAULT_GATE,
+                max_evals: int = 500) -> LearnedNoise:
     """Maximum-marginal-likelihood noise intensities over a training fleet.
 
     Parameters
     ----------
     models : sequence of ClutchRobustModel
         One model per training unit, each with its run attached (:meth:`from_run`).
-    temperature_dependent : bool
-        The model form to learn them for.
+    temperature_dependent, running_in : bool
+        The model form to learn them for (with running-in, its time constant is learned
+        too).
     gate : float
         Innovation gate of the likelihood [standard deviations] (the filters' default).
     max_evals : int
@@ -174,7 +184,8 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
     """
     from scipy.optimize import minimize
 
-    ms = [m.with_noise(m.noise, temperature_dependent=temperature_dependent) for m in models]
+    ms = [m.with_noise(m.noise, temperature_dependent=temperature_dependent,
+                       running_in=running_in) for m in models]
     if not ms:
         raise ValueError("models is empty: expected at least one training unit")
     arrays = [unit_arrays(m) for m in ms]
@@ -187,10 +198,12 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
             tot += unit_loglik(m.with_noise(noise), a, gate=gate)
         return -tot if math.isfinite(tot) else 1e300
 
-    x0 = np.array([0.0, 0.0, -1.0, 0.0])
+    x0 = np.array([0.0, 0.0, -1.0, 0.0] + ([0.0] if running_in else []))
     res = minimize(nll, x0, method="Nelder-Mead",
                    options={"maxfev": int(max_evals), "xatol": 1e-3, "fatol": 1e-3,
-                            "initial_simplex": x0 + np.vstack([np.zeros(4), np.eye(4)])})
+                            "initial_simplex": x0 + np.vstack([np.zeros(x0.size),
+                                                               np.eye(x0.size)])})
     noise = _noise(res.x, k_ref)
     n_read = int(sum(np.isfinite(a[3]).sum() for a in arrays))
-    return LearnedNoise(noise, -float(res.fun), len(ms), n_read, temperature_dependent)
+    return LearnedNoise(noise, -float(res.fun), len(ms), n_read, temperature_dependent,
+                        running_in)

@@ -15,11 +15,14 @@ Overview
 * ``bias`` [m] -- the stroke sensor's calibration offset, a random walk with standard
   deviation ``noise.bias_walk`` per engagement;
 * ``expansion`` [m/K] -- the thermal growth of the stack per kelvin of plate temperature at
-  the reading, a static parameter.
+  the reading, a static parameter;
+* ``K_run`` [-] -- the excess coefficient of running-in (before a protective layer has
+  formed), decaying as ``exp(-n / run_in)`` with the engagement count ``n``, a static
+  parameter (0 and no variance without running-in, ``running_in=False``).
 
 Transition (engagement ``k``, Archard gain ``g_k = N_if W L / (3 H0 A_face)``)::
 
-    wear' = wear + g_k (K + K_T (T_k - T_ref)) s_k (1 + e_W) (1 + e_L)
+    wear' = wear + g_k (K + K_T (T_k - T_ref) + K_run exp(-k / run_in)) s_k (1 + e_W) (1 + e_L)
     K'    = K + q_K eps,      bias' = bias + q_b eps,      K_T, expansion static
 
 Measurement (the stroke growth read at the next contact, plate temperature ``T_r`` then)::
@@ -67,7 +70,7 @@ __all__ = ["ClutchRobustModel", "RobustNoise", "RobustPrior", "reading_temperatu
            "ROBUST_STATES"]
 
 #: the states of :class:`ClutchRobustModel`, in order
-ROBUST_STATES = ("wear", "K", "K_T", "bias", "expansion")
+ROBUST_STATES = ("wear", "K", "K_T", "bias", "expansion", "K_run")
 
 
 @dataclass(frozen=True)
@@ -85,22 +88,26 @@ class RobustNoise:
     K_scale : float [-]
         Prior mean of ``K`` relative to the wear model's prior mean (a fleet-level level
         shift of the coefficient, e.g. a wear-rate multiplier the model does not have).
+    run_in : float [engagements]
+        Time constant of the running-in transient ``K_run exp(-n / run_in)``.
     """
 
     K_walk: float = 0.0
     stroke_sd: float = 20e-6
     bias_walk: float = 0.0
     K_scale: float = 1.0
+    run_in: float = 200.0
 
     def __post_init__(self) -> None:
         check_nonnegative("K_walk", self.K_walk, "-")
         check_positive("stroke_sd", self.stroke_sd, "m")
         check_nonnegative("bias_walk", self.bias_walk, "m")
         check_positive("K_scale", self.K_scale, "-")
+        check_positive("run_in", self.run_in, "engagements")
 
     def as_dict(self) -> dict:
         return {"K_walk": self.K_walk, "stroke_sd": self.stroke_sd,
-                "bias_walk": self.bias_walk, "K_scale": self.K_scale}
+                "bias_walk": self.bias_walk, "K_scale": self.K_scale, "run_in": self.run_in}
 
 
 @dataclass(frozen=True)
@@ -112,6 +119,8 @@ class RobustPrior:
     K_T_rel_sd : float [1/K]
         Prior sd of ``K_T`` relative to the prior mean of ``K`` (0.01: a coefficient that may
         change by about 1 % per kelvin).
+    K_run_rel_sd : float [-]
+        Prior sd of the running-in excess ``K_run`` relative to the prior mean of ``K``.
     bias_sd : float [m]
         Prior sd of the initial calibration offset.
     expansion_mean, expansion_sd : float [m/K]
@@ -123,6 +132,7 @@ class RobustPrior:
     """
 
     K_T_rel_sd: float = 0.01
+    K_run_rel_sd: float = 0.5
     bias_sd: float = 50e-6
     expansion_mean: float = 0.0
     expansion_sd: float = 3e-6
@@ -131,6 +141,7 @@ class RobustPrior:
 
     def __post_init__(self) -> None:
         check_nonnegative("K_T_rel_sd", self.K_T_rel_sd, "1/K")
+        check_nonnegative("K_run_rel_sd", self.K_run_rel_sd, "-")
         check_nonnegative("bias_sd", self.bias_sd, "m")
         check_nonnegative("expansion_sd", self.expansion_sd, "m/K")
         check_positive("T_ref", self.T_ref, "K")
@@ -166,6 +177,9 @@ class ClutchRobustModel(StateSpaceModel):
         Prior of the augmented states.
     temperature_dependent : bool
         Whether ``K_T`` is free (prior sd ``prior.K_T_rel_sd`` times the mean of ``K``) or 0.
+    running_in : bool
+        Whether ``K_run`` is free (prior sd ``prior.K_run_rel_sd`` times the mean of ``K``)
+        or 0.
     wear_limit : float [m]
         Failure threshold on the wear state.
     hardness : float [Pa]
@@ -175,14 +189,15 @@ class ClutchRobustModel(StateSpaceModel):
     command : EngagementCommand, optional
         Valve command (conditions table of the forecasts).
     inputs, measurements_data, truth : optional
-        The run's inputs (with ``reading_temp``), readings and truth (:meth:`from_run`).
+        The run's inputs (with ``reading_temp`` and ``engagement``), readings and truth
+        (:meth:`from_run`).
     """
 
     def __init__(self, params=None, wear_model=None, *, noise: RobustNoise | None = None,
                  prior: RobustPrior | None = None, temperature_dependent: bool = True,
-                 wear_limit: float = 3.5e-3, hardness: float = 1.0e9,
-                 K_prior: tuple[float, float] | None = None, command=None,
-                 inputs: pd.DataFrame | None = None,
+                 running_in: bool = True, wear_limit: float = 3.5e-3,
+                 hardness: float = 1.0e9, K_prior: tuple[float, float] | None = None,
+                 command=None, inputs: pd.DataFrame | None = None,
                  measurements_data: np.ndarray | None = None, truth: dict | None = None,
                  prior_rng: RNGLike = PRIOR_SEED) -> None:
         from wearfilter.clutch import ClutchParams, EngagementCommand
@@ -195,6 +210,7 @@ class ClutchRobustModel(StateSpaceModel):
         self.noise = RobustNoise() if noise is None else noise
         self.prior = RobustPrior() if prior is None else prior
         self.temperature_dependent = bool(temperature_dependent)
+        self.running_in = bool(running_in)
         self.wear_limit = check_positive("wear_limit", wear_limit, "m")
         self.hardness = check_positive("hardness", hardness, "Pa")
         self.inputs, self.measurements, self.truth = inputs, measurements_data, dict(truth or {})
@@ -205,41 +221,47 @@ class ClutchRobustModel(StateSpaceModel):
         if K_prior is None:
             K_prior = wear_coefficient_prior(self.wear_model, self.params, self.hardness,
                                              rng=prior_rng)
-        km = check_positive("K_prior mean", K_prior[0], "-") * self.noise.K_scale
-        ks = check_positive("K_prior sd", K_prior[1], "-") * self.noise.K_scale
+        self._K_base = (check_positive("K_prior mean", K_prior[0], "-"),
+                        check_positive("K_prior sd", K_prior[1], "-"))
+        km, ks = (v * self.noise.K_scale for v in self._K_base)
         self.K_prior = (km, ks)
         pr = self.prior
         kt_sd = pr.K_T_rel_sd * km if self.temperature_dependent else 0.0
-        mean = np.array([0.0, km, 0.0, 0.0, pr.expansion_mean])
-        cov = np.diag(np.square([0.0, ks, kt_sd, pr.bias_sd, pr.expansion_sd]))
+        kr_sd = pr.K_run_rel_sd * km if self.running_in else 0.0
+        mean = np.array([0.0, km, 0.0, 0.0, pr.expansion_mean, 0.0])
+        cov = np.diag(np.square([0.0, ks, kt_sd, pr.bias_sd, pr.expansion_sd, kr_sd]))
         self._belief0 = GaussianBelief(mean, cov, ROBUST_STATES)
-        static = ["K_T", "expansion"] + (["K"] if self.noise.K_walk == 0 else [])
-        super().__init__(state_names=ROBUST_STATES, state_units=("m", "-", "1/K", "m", "m/K"),
+        static = ["K_T", "expansion", "K_run"] + (["K"] if self.noise.K_walk == 0 else [])
+        super().__init__(state_names=ROBUST_STATES,
+                         state_units=("m", "-", "1/K", "m", "m/K", "-"),
                          measurement_names=("stroke_growth",), measurement_units=("m",),
                          static_states=static, threshold=("wear", self.wear_limit))
 
     # -- construction -----------------------------------------------------------------------
     @classmethod
     def from_run(cls, run, *, params=None, wear_model=None, **kw) -> ClutchRobustModel:
-        """The model with a run's measured inputs (plus ``reading_temp``) and stroke readings
-        attached (see :func:`~wearfilter.estimation.clutch_parts.run_data`)."""
+        """The model with a run's measured inputs (plus ``reading_temp`` and the
+        ``engagement`` count) and stroke readings attached (see
+        :func:`~wearfilter.estimation.clutch_parts.run_data`)."""
         from wearfilter.clutch import ClutchParams
 
         p = params or ClutchParams(gap_new=float(run.truth.get("gap_new", 2e-3)))
         inputs, data = run_data(run, ("stroke",), p)
-        inputs = inputs.assign(reading_temp=reading_temperatures(run, p))
+        inputs = inputs.assign(reading_temp=reading_temperatures(run, p),
+                               engagement=np.arange(len(inputs), dtype=float))
         kw.setdefault("wear_limit", run.truth.get("wear_limit", 3.5e-3))
         return cls(p, wear_model, inputs=inputs, measurements_data=data, truth=run.truth,
                    **kw)
 
-    def with_noise(self, noise: RobustNoise, *, temperature_dependent: bool | None = None
-                   ) -> ClutchRobustModel:
+    def with_noise(self, noise: RobustNoise, *, temperature_dependent: bool | None = None,
+                   running_in: bool | None = None) -> ClutchRobustModel:
         """The same model and data with other noise intensities (or model form)."""
         td = self.temperature_dependent if temperature_dependent is None else temperature_dependent
-        base = (self.K_prior[0] / self.noise.K_scale, self.K_prior[1] / self.noise.K_scale)
+        ri = self.running_in if running_in is None else running_in
         return ClutchRobustModel(self.params, self.wear_model, noise=noise, prior=self.prior,
-                                 temperature_dependent=td, wear_limit=self.wear_limit,
-                                 hardness=self.hardness, K_prior=base, command=self.command,
+                                 temperature_dependent=td, running_in=ri,
+                                 wear_limit=self.wear_limit, hardness=self.hardness,
+                                 K_prior=self._K_base, command=self.command,
                                  inputs=self.inputs, measurements_data=self.measurements,
                                  truth=self.truth)
 
@@ -249,16 +271,16 @@ class ClutchRobustModel(StateSpaceModel):
 
     def sample_initial(self, n: int, *, rng: RNGLike = None) -> np.ndarray:
         """Initial cloud: wear 0, log-normal ``K`` with the prior mean and sd, Gaussian
-        ``K_T``, bias and expansion."""
+        ``K_T``, bias, expansion and ``K_run``."""
         g = as_generator(rng)
         n = check_int("n", n, 1)
         km, ks = self.K_prior
         s = math.sqrt(math.log1p((ks / km) ** 2))
         sd = np.sqrt(np.diag(self._belief0.cov))
-        z = g.standard_normal((n, 3))
+        z = g.standard_normal((n, 4))
         return np.column_stack([np.zeros(n), g.lognormal(math.log(km) - 0.5 * s * s, s, n),
                                 sd[2] * z[:, 0], sd[3] * z[:, 1],
-                                self.prior.expansion_mean + sd[4] * z[:, 2]])
+                                self.prior.expansion_mean + sd[4] * z[:, 2], sd[5] * z[:, 3]])
 
     # -- process ----------------------------------------------------------------------------
     def _gain(self, u: Inputs) -> float:
@@ -267,15 +289,27 @@ class ClutchRobustModel(StateSpaceModel):
             return 0.0
         return self._scale * float(u["load"]) * float(u["sliding_distance"])
 
-    def _dT(self, u: Inputs) -> float:
-        return float(u["temperature"]) - self.prior.T_ref if u else 0.0
+    def _features(self, temps, engagements) -> tuple:
+        """(T - T_ref [K] or 0, exp(-n / run_in) or 0) of engagements (arrays)."""
+        dT = (np.asarray(temps, dtype=float) - self.prior.T_ref
+              if self.temperature_dependent else 0.0)
+        ph = (np.exp(-np.asarray(engagements, dtype=float) / self.noise.run_in)
+              if self.running_in else 0.0)
+        return dT, ph
+
+    def _u_features(self, u: Inputs) -> tuple[float, float]:
+        if not u:
+            return 0.0, 0.0
+        dT, ph = self._features(u["temperature"], u.get("engagement", 0.0))
+        return float(dT), float(ph)
 
     def F(self, u: Inputs = None) -> np.ndarray:
-        """Transition matrix: identity with ``wear += g K + g (T - T_ref) K_T``."""
-        F = np.eye(5)
+        """Transition matrix: identity with ``wear += g (K + K_T (T - T_ref) + K_run
+        exp(-n / run_in))``."""
+        F = np.eye(6)
         g = self._gain(u)
-        F[0, 1] = g
-        F[0, 2] = g * self._dT(u) if self.temperature_dependent else 0.0
+        dT, ph = self._u_features(u)
+        F[0, 1], F[0, 2], F[0, 5] = g, g * dT, g * ph
         return F
 
     def transition_mean(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
@@ -285,25 +319,18 @@ class ClutchRobustModel(StateSpaceModel):
         return self.F(u)
 
     def process_cov(self, x_mean: np.ndarray, u: Inputs = None) -> np.ndarray:
-        """diag(g^2 K_u^2 V_m, K_walk^2, 0, bias_walk^2, 0), ``K_u`` the coefficient of the
-        engagement at the prior mean of ``K`` and the mean ``K_T``."""
+        """diag(g^2 K_u^2 V_m, K_walk^2, 0, bias_walk^2, 0, 0), ``K_u`` the coefficient of
+        the engagement at the prior mean of ``K`` and the mean ``K_T`` and ``K_run``."""
         g = self._gain(u)
-        k = self.K_prior[0] + (float(np.asarray(x_mean)[2]) * self._dT(u)
-                               if self.temperature_dependent else 0.0)
-        k = max(k, 0.0)
+        dT, ph = self._u_features(u)
+        xm = np.asarray(x_mean, dtype=float)
+        k = max(self.K_prior[0] + float(xm[2]) * dT + float(xm[5]) * ph, 0.0)
         return np.diag([g * g * k * k * self._vm, self.noise.K_walk ** 2, 0.0,
-                        self.noise.bias_walk ** 2, 0.0])
+                        self.noise.bias_walk ** 2, 0.0, 0.0])
 
     def Q(self, u: Inputs = None) -> np.ndarray:
         """Process covariance at the prior mean (the Kalman filter's view)."""
         return self.process_cov(self._belief0.mean, u)
-
-    def _coefficient(self, x: np.ndarray, temps) -> np.ndarray:
-        """Coefficient ``max(K + K_T (T - T_ref), 0)`` per step and path."""
-        k = x[..., 1]
-        if self.temperature_dependent:
-            k = k + x[..., 2] * (np.asarray(temps, dtype=float) - self.prior.T_ref)
-        return np.maximum(k, 0.0)
 
     def _multiplier(self, shape, g, measured: bool) -> np.ndarray:
         """The multiplicative engagement noise ``s (1 + e_W) (1 + e_L)`` (sensor errors only
@@ -318,13 +345,15 @@ class ClutchRobustModel(StateSpaceModel):
 
     def transition(self, x: np.ndarray, u: Inputs = None, *, rng: RNGLike = None,
                    eps=None) -> np.ndarray:
-        """Monte Carlo step of the cloud: multiplicative wear increment, random walks."""
+        """Monte Carlo step of the cloud: multiplicative wear increment (coefficient
+        floored at 0), random walks of ``K`` and the bias."""
         x = self._states(x)
         g = as_generator(rng)
         out = x.copy()
         n = x.shape[0]
         if u:
-            k = self._coefficient(x, u["temperature"])
+            dT, ph = self._u_features(u)
+            k = np.maximum(x[:, 1] + x[:, 2] * dT + x[:, 5] * ph, 0.0)
             out[:, 0] += self._gain(u) * k * self._multiplier(n, g, True)
         if self.noise.K_walk > 0:
             out[:, 1] += self.noise.K_walk * g.standard_normal(n)
@@ -334,8 +363,10 @@ class ClutchRobustModel(StateSpaceModel):
 
     def propagate(self, x: np.ndarray, inputs: Sequence[Inputs], *,
                   rng: RNGLike = None) -> np.ndarray:
-        """Forecast of ``T`` steps at once (T, n, 5): predicted conditions (no sensor
-        errors), the random walk of ``K`` continued, the measurement states held."""
+        """Forecast of ``T`` steps at once (T, n, 6): predicted conditions (no sensor
+        errors), the random walk of ``K`` continued, the measurement states held.  The
+        inputs carry ``engagement`` (the running-in transient); without it the transient
+        is taken as over."""
         x = self._states(x)
         us = list(inputs)
         g = as_generator(rng)
@@ -345,18 +376,16 @@ class ClutchRobustModel(StateSpaceModel):
             return out
         cond = wear_conditions(us, self.params)
         gain = self._scale * cond.load * cond.sliding_distance
+        eng = np.array([u.get("engagement", np.inf) for u in us], dtype=float)
+        dT, ph = self._features(cond.temperature, eng)
         if self.noise.K_walk > 0:
             steps = self.noise.K_walk * g.standard_normal((T, n))
-            cum = np.cumsum(steps, axis=0)
-            out[:, :, 1] = x[None, :, 1] + cum
-            K_before = out[:, :, 1] - steps
+            out[:, :, 1] = x[None, :, 1] + np.cumsum(steps, axis=0)
+            k = out[:, :, 1] - steps  # K before each engagement
         else:
-            K_before = np.broadcast_to(x[None, :, 1], (T, n))
-        k = K_before
-        if self.temperature_dependent:
-            k = k + x[None, :, 2] * (cond.temperature[:, None] - self.prior.T_ref)
-        k = np.maximum(k, 0.0)
-        dh = gain[:, None] * k * self._multiplier((T, n), g, False)
+            k = np.broadcast_to(x[None, :, 1], (T, n))
+        k = k + x[None, :, 2] * np.reshape(dT, (-1, 1)) + x[None, :, 5] * np.reshape(ph, (-1, 1))
+        dh = gain[:, None] * np.maximum(k, 0.0) * self._multiplier((T, n), g, False)
         out[:, :, 0] = x[None, :, 0] + np.cumsum(dh, axis=0)
         return out
 
@@ -364,10 +393,10 @@ class ClutchRobustModel(StateSpaceModel):
     def _h_row(self, u: Inputs) -> np.ndarray:
         tr = float(u.get("reading_temp", np.nan)) if u else np.nan
         dt = 0.0 if not math.isfinite(tr) else tr - self.prior.T_cal
-        return np.array([[1.0, 0.0, 0.0, 1.0, -dt]])
+        return np.array([[1.0, 0.0, 0.0, 1.0, -dt, 0.0]])
 
     def H(self, u: Inputs = None) -> np.ndarray:
-        """Measurement matrix ``[1, 0, 0, 1, -(T_r - T_cal)]``."""
+        """Measurement matrix ``[1, 0, 0, 1, -(T_r - T_cal), 0]``."""
         return self._h_row(u)
 
     def measure(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
@@ -396,7 +425,9 @@ class ClutchRobustModel(StateSpaceModel):
     def future_inputs(self, usage, n_steps: int, x_mean=None, *, start: int = 0,
                       start_temp: float | None = None, seed: int = 0) -> pd.DataFrame:
         """Inputs of ``n_steps`` future engagements under a usage profile, walked through the
-        conditions table from the mean wear and the coefficient at ``T_ref``."""
+        conditions table from the mean wear and the coefficient at ``T_ref``; the column
+        ``engagement`` counts on from ``start``."""
         xm = self._belief0.mean if x_mean is None else np.asarray(x_mean, dtype=float)
-        return future_inputs(self.table, usage, n_steps, xm[:2], self.hardness, start=start,
-                             start_temp=start_temp, seed=seed)
+        out = future_inputs(self.table, usage, n_steps, xm[:2], self.hardness, start=start,
+                            start_temp=start_temp, seed=seed)
+        return out.assign(engagement=float(start) + np.arange(len(out), dtype=float))

@@ -25,6 +25,7 @@ The recommended import is::
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -204,6 +205,7 @@ class ClutchCase(Case):
         prof = self.run.profile
         fix = (self.projection_calibration(model, k) if settings.get("calibrate_projection")
                else None)
+        spread = float(settings.get("projection_sd", 0.0))
         if "world" in self.run.truth and self.run.truth["world"].get("usage"):
             # the forecaster never sees the usage distribution: it learns it from the past
             prof = EmpiricalUsage(e.iloc[:k])
@@ -212,9 +214,13 @@ class ClutchCase(Case):
                                                   start_temp=t0), fix)
         n = int(settings.get("usage_scenarios", 16))
         seeds = rng.integers(0, 2**32, size=n)
+        # the projection's own error: one log-normal factor of the load-distance per future
+        z = spread * rng.standard_normal(n) if fix is not None and spread > 0 else np.zeros(n)
         return UsageScenarios(tuple(
             _corrected(model.future_inputs(prof, self.horizon, x_mean, start=k, start_temp=t0,
-                                           seed=int(s)), fix) for s in seeds))
+                                           seed=int(s)),
+                       None if fix is None else (fix[0] * math.exp(zi), fix[1]))
+            for s, zi in zip(seeds, z)))
 
     def projection_calibration(self, model, k: int) -> tuple[float, float]:
         """``(ratio, offset)`` of the measured conditions of the first ``k`` engagements to
@@ -271,8 +277,10 @@ def clutch_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Fil
                          forecast={"horizon": case.horizon})
 
 
-#: the model forms of ``"clutch_robust"`` averaged by marginal likelihood: name -> K(T)
-ROBUST_FORMS = {"constant_K": False, "thermal_K": True}
+#: the model forms of ``"clutch_robust"`` averaged by marginal likelihood:
+#: name -> (temperature-dependent K, running-in transient)
+ROBUST_FORMS = {"steady_K": (False, False), "running_in_K": (False, True),
+                "thermal_K": (True, True)}
 #: the units of the training fleet of ``"clutch_robust"`` (``settings["training_units"]``)
 TRAINING_UNITS = 4
 #: index of the training fleet's root seed under the study seed (never a study unit)
@@ -298,15 +306,52 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
     if key not in _LEARNED:
         P = source.clutch
         root = run_seed(int(seed), _TRAIN_INDEX)
-        models = [ClutchRobustModel.from_run(source.run(j, root), params=P.params,
-                                             wear_model=P.wear_model, command=P.command,
-                                             wear_limit=source.wear_limit)
-                  for j in range(n_units)]
+        cases = [source.case(j, seed=root, fractions=PROJECTION_FRACTIONS)
+                 for j in range(n_units)]
+        models = [ClutchRobustModel.from_run(c.run, params=P.params, wear_model=P.wear_model,
+                                             command=P.command, wear_limit=source.wear_limit)
+                  for c in cases]
         if len(_LEARNED) >= 8:
             _LEARNED.clear()
-        _LEARNED[key] = {name: learn_noise(models, temperature_dependent=td)
-                         for name, td in ROBUST_FORMS.items()}
+        learned = {name: learn_noise(models, temperature_dependent=td, running_in=ri)
+                   for name, (td, ri) in ROBUST_FORMS.items()}
+        learned["projection_sd"] = projection_error_sd(cases, models)
+        _LEARNED[key] = learned
     return _LEARNED[key]
+
+
+#: the prediction points (fractions of life) of the projection backtest on the training fleet
+PROJECTION_FRACTIONS = (0.2, 0.4, 0.6, 0.8)
+
+
+def projection_error_sd(cases, models) -> float:
+    """Root-mean-square log error [-] of the calibrated projection of the future Archard
+    load-distance on a training fleet: at each prediction point of each case, the run's
+    actual future schedule is projected through the conditions table, corrected by
+    :meth:`ClutchCase.projection_calibration` of its history, and its summed ``W L`` compared
+    with the measured one.  The forecasts draw one log-normal factor of this sd per usage
+    scenario, so the table's own error enters the RUL distribution."""
+    errs = []
+    for case, model in zip(cases, models):
+        e = case.run.engagements
+        life = int(case.life)
+        for k in case.steps:
+            if life - k < 10:
+                continue
+            ratio, _ = case.projection_calibration(model, k)
+            fut = e.iloc[k:life]
+            sched = pd.DataFrame({"rpm": fut["rpm_cmd"].to_numpy(float),
+                                  "idle_time": fut["idle_time"].to_numpy(float),
+                                  "ambient_temp": fut["ambient_temp"].to_numpy(float)})
+            wear = max(float(np.nanmean(model.measurements[max(k - 20, 0):k, 0])), 0.0)
+            proj = model.table.project(sched, start_temp=float(fut["start_temp"].iloc[0]),
+                                       wear=wear, wear_coefficient=float(model.K_prior[0]),
+                                       hardness=model.hardness)
+            wl_p = ratio * float(np.sum(proj["normal_load"] * proj["sliding_distance"]))
+            u = model.inputs.iloc[k:life]
+            wl = float(np.sum(u["load"] * u["sliding_distance"]))
+            errs.append(math.log(wl / wl_p))
+    return float(np.sqrt(np.mean(np.square(errs)))) if errs else 0.0
 
 
 def clean_key(d):
@@ -322,7 +367,7 @@ def clean_key(d):
 
 def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> ModelSet:
     """Model ``"clutch_robust"``: :class:`~wearfilter.estimation.ClutchRobustModel` (wear,
-    K random walk, K(T), sensor bias random walk, thermal growth) in the forms of
+    K random walk, K(T), running-in, sensor bias random walk, thermal growth) in the forms of
     :data:`ROBUST_FORMS`, each with the noise learned from a training fleet
     (:func:`training_fleet_noise`), averaged by marginal likelihood; the particle filter
     uses a Student-t likelihood (``settings["robust_df"]``, default 4) for the outliers."""
@@ -334,19 +379,24 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
     key = ("clutch_robust", n_train)
     if key not in case._cache:
         learned = training_fleet_noise(case.origin, case.study_seed, n_train)
+        case._cache[("projection_sd", n_train)] = learned["projection_sd"]
         P = preset(case.preset)
         base = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
                                           command=P.command, wear_limit=case.wear_limit)
         case._cache[key] = {name: (base.with_noise(learned[name].noise,
-                                                   temperature_dependent=td), learned[name])
-                            for name, td in ROBUST_FORMS.items()}
+                                                   temperature_dependent=td, running_in=ri),
+                                   learned[name])
+                            for name, (td, ri) in ROBUST_FORMS.items()}
     probs = []
     for name, (model, learned) in case._cache[key].items():
         def future(k, belief, rng, model=model):
             return case.future_usage(model, k, belief.mean, rng,
-                                     {"calibrate_projection": True, **settings})
+                                     {"calibrate_projection": True,
+                                      "projection_sd": case._cache[("projection_sd", n_train)],
+                                      **settings})
 
         diag = {f"{name}_{k}": v for k, v in learned.noise.as_dict().items()}
+        diag["projection_sd"] = case._cache[("projection_sd", n_train)]
         probs.append(FilterProblem(
             model=model, measurements=np.asarray(model.measurements),
             inputs=model.inputs.to_dict("records"), future=future,
