@@ -318,7 +318,7 @@ class DataSource:
             t=t, y=y_obs, tau=tau, accel=accel, prior=prior, threshold=self.threshold,
             noises=dict(g.noise), step=self._step, pf_noise_floor=self.pf_noise_floor,
             n_steps=max(1, int(math.ceil(self._horizon / self._step - 1e-9))),
-            plan=plan)
+            plan=plan, data=self.data)
 
 
 def _into_domain(tr, y: np.ndarray) -> tuple[np.ndarray, int]:
@@ -354,7 +354,17 @@ class UnitCase(Case):
     n_steps: int
     pf_noise_floor: float = 0.5
     plan: object = None
+    data: object = None
     default_model: str = "fleet"
+
+    @property
+    def train(self):
+        """The other units of the data set (a :class:`~wearfilter.fleet.DegradationData`;
+        iterate it for ``(unit, t, y)``): what a custom model may fit its prior on.  Built on
+        access (a copy of the readings without this unit)."""
+        if self.data is None:
+            raise ValueError(f"unit {self.unit!r}: the case carries no data set")
+        return self.data.leave_one_out(self.unit)[0]
 
     def noise(self, measurement: str):
         """Filter noise of the unit's group for ``measurement``."""
