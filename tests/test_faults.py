@@ -132,7 +132,8 @@ def test_bad_arguments_are_refused_before_anything_is_deleted(tmp_path, capsys):
     # a data study into a simulated study's folder is refused, its metrics untouched
     csv = tmp_path / "d.csv"
     csv.write_text("unit,time,value\n" + "".join(
-        f"u{u},{t},{0.1 * (u + 1) * t}\n" for u in range(4) for t in range(6)))
+        f"u{u},{t},{0.1 * (u + 1) * t + 0.01 * ((3 * u + 5 * t) % 7)}\n"
+        for u in range(4) for t in range(6)))
     code = cli_main(["study", "--data", str(csv), "--threshold", "1", "--out", str(out),
                      "--quiet", "--workers", "1"])
     _one_line_error(capsys, code, 2, "different study configuration")
