@@ -365,3 +365,81 @@ def test_prior_monte_carlo_takes_an_explicit_seed():
     assert abs(c.K_prior[0] - a.K_prior[0]) < 4 * math.sqrt(2) * se
     # the simulator tables are cached per clutch and command, in bounded caches
     assert contact_curve.cache_info().maxsize == engagement_table.cache_info().maxsize == 4
+
+
+# --------------------------------------------------------------------------------------------
+# the robust model of the non-exact worlds (bias, thermal growth, K(T), running-in)
+# --------------------------------------------------------------------------------------------
+def _robust_inputs(T: int, seed: int = 0) -> list[dict]:
+    """T engagements around U with scattered temperatures and reading temperatures."""
+    g = np.random.default_rng(seed)
+    return [{**U, "temperature": 352.0 + 15.0 * z1, "reading_temp": 320.0 + 20.0 * z2,
+             "engagement": float(t)}
+            for t, (z1, z2) in enumerate(g.standard_normal((T, 2)))]
+
+
+def test_robust_model_kalman_likelihood_is_the_compiled_one():
+    from wearfilter.estimation import ClutchRobustModel, KalmanFilter, RobustNoise
+    from wearfilter.estimation.clutch_learn import unit_loglik
+
+    noise = RobustNoise(K_walk=2e-7, stroke_sd=20e-6, bias_walk=0.5e-6, run_in=150.0)
+    m = ClutchRobustModel(noise=noise)
+    us = _robust_inputs(300)
+    _, ys = m.simulate(300, pd.DataFrame(us), rng=np.random.default_rng(2))
+    ys[[10, 11, 50]] = np.nan  # dropouts: predict only
+    ys[100] += 5e-3  # a gross outlier: the gate rejects it
+    mm = ClutchRobustModel(noise=noise, inputs=pd.DataFrame(us), measurements_data=ys)
+    h = KalmanFilter(mm).run(ys, us)
+    assert h.logliks[10] == 0.0 and h.table["rejected"].iloc[100]
+    assert unit_loglik(mm) == pytest.approx(h.loglik, rel=1e-9)
+
+
+def test_learned_noise_recovers_the_simulated_intensities():
+    """Maximum marginal likelihood over 3 units of 1200 readings: the reading noise sd is
+    known to about sd / sqrt(2 n) = 1.2 %, the bias walk less well (a 5-sigma band)."""
+    from wearfilter.estimation import ClutchRobustModel, RobustNoise, learn_noise
+
+    true = RobustNoise(K_walk=1e-7, stroke_sd=20e-6, bias_walk=0.8e-6, run_in=200.0)
+    sim = ClutchRobustModel(noise=true, temperature_dependent=False)
+    units = []
+    for s in range(3):
+        us = pd.DataFrame(_robust_inputs(1200, seed=s))
+        _, ys = sim.simulate(1200, us, rng=np.random.default_rng(10 + s))
+        units.append(ClutchRobustModel(inputs=us, measurements_data=ys))
+    fit = learn_noise(units, temperature_dependent=False, running_in=True).noise
+    n = 3 * 1200
+    assert abs(fit.stroke_sd / true.stroke_sd - 1) < 5 / math.sqrt(2 * n)
+    assert 0.5 < fit.bias_walk / true.bias_walk < 2.0
+    assert fit.K_walk < 2e-6  # no drift invented: 1e-7 simulated (20x below its prior scale)
+
+
+def test_robust_forecast_keeps_measurement_effects_out_of_the_wear():
+    from wearfilter.estimation import ClutchRobustModel, RobustNoise
+
+    m = ClutchRobustModel(noise=RobustNoise(K_walk=0.0), temperature_dependent=False,
+                          running_in=False)
+    n = 4000
+    x = np.zeros((n, 6))
+    x[:, 1] = 2e-4
+    x[:, 3] = np.linspace(-1e-3, 1e-3, n)  # bias and thermal growth: readings only
+    x[:, 4] = 5e-6
+    us = _robust_inputs(50)
+    p = m.propagate(x, us, rng=np.random.default_rng(3))
+    np.testing.assert_array_equal(p[:, :, 3:], np.broadcast_to(x[None, :, 3:], (50, n, 3)))
+    # mean wear increment g K E[s] (scatter mean 1), within 4 standard errors
+    g = m._scale * U["load"] * U["sliding_distance"]
+    inc = np.diff(np.concatenate([x[None, :, 0], p[:, :, 0]]), axis=0)
+    se = inc.std() / math.sqrt(inc.size)
+    assert abs(inc.mean() - g * 2e-4) < 4 * se + 1e-3 * g * 2e-4
+    assert np.corrcoef(p[-1, :, 0], x[:, 3])[0, 1] < 0.1  # the bias does not leak
+
+
+def test_robust_noise_bad_values():
+    from wearfilter.estimation import RobustNoise, RobustPrior
+
+    with pytest.raises(ValueError, match="stroke_sd = 0.0"):
+        RobustNoise(stroke_sd=0.0)
+    with pytest.raises(ValueError, match="K_walk = -1"):
+        RobustNoise(K_walk=-1e-7)
+    with pytest.raises(ValueError, match="bias_sd"):
+        RobustPrior(bias_sd=-1.0)

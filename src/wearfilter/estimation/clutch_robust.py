@@ -231,7 +231,10 @@ class ClutchRobustModel(StateSpaceModel):
         mean = np.array([0.0, km, 0.0, 0.0, pr.expansion_mean, 0.0])
         cov = np.diag(np.square([0.0, ks, kt_sd, pr.bias_sd, pr.expansion_sd, kr_sd]))
         self._belief0 = GaussianBelief(mean, cov, ROBUST_STATES)
-        static = ["K_T", "expansion", "K_run"] + (["K"] if self.noise.K_walk == 0 else [])
+        # K is regularised with the static parameters too: its random walk is slow (the
+        # learned ~1e-7 per engagement), and without the Liu-West kernel the particle
+        # filter's cloud of K collapses onto a few ancestors (too narrow a forecast)
+        static = ["K", "K_T", "expansion", "K_run"]
         super().__init__(state_names=ROBUST_STATES,
                          state_units=("m", "-", "1/K", "m", "m/K", "-"),
                          measurement_names=("stroke_growth",), measurement_units=("m",),

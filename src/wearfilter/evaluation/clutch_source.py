@@ -24,6 +24,7 @@ The recommended import is::
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Mapping
@@ -279,8 +280,10 @@ def clutch_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Fil
 
 #: the model forms of ``"clutch_robust"`` averaged by marginal likelihood:
 #: name -> (temperature-dependent K, running-in transient)
-ROBUST_FORMS = {"steady_K": (False, False), "running_in_K": (False, True),
-                "thermal_K": (True, True)}
+ROBUST_FORMS = {"running_in_K": (False, True), "thermal_K": (True, True)}
+#: the running-in time constants averaged over, relative to the learned one: one unit's
+#: running-in is faster or slower than the fleet's (form ``running_in_K`` at each factor)
+RUN_IN_FACTORS = {"run_in_fast": 0.5, "running_in_K": 1.0, "run_in_slow": 2.0}
 #: the units of the training fleet of ``"clutch_robust"`` (``settings["training_units"]``)
 TRAINING_UNITS = 4
 #: index of the training fleet's root seed under the study seed (never a study unit)
@@ -383,19 +386,28 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
         P = preset(case.preset)
         base = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
                                           command=P.command, wear_limit=case.wear_limit)
-        case._cache[key] = {name: (base.with_noise(learned[name].noise,
-                                                   temperature_dependent=td, running_in=ri),
-                                   learned[name])
-                            for name, (td, ri) in ROBUST_FORMS.items()}
+        forms = {}
+        for name, (td, ri) in ROBUST_FORMS.items():
+            noise = learned[name].noise
+            variants = RUN_IN_FACTORS if name == "running_in_K" else {name: 1.0}
+            for vname, f in variants.items():
+                nz = dataclasses.replace(noise, run_in=noise.run_in * f)
+                forms[vname] = (base.with_noise(nz, temperature_dependent=td, running_in=ri),
+                                learned[name])
+        case._cache[key] = forms
     probs = []
+    shared: dict = {}  # one set of usage scenarios per prediction point, for every form
     for name, (model, learned) in case._cache[key].items():
         def future(k, belief, rng, model=model):
-            return case.future_usage(model, k, belief.mean, rng,
-                                     {"calibrate_projection": True,
-                                      "projection_sd": case._cache[("projection_sd", n_train)],
-                                      **settings})
+            if k not in shared:
+                shared[k] = case.future_usage(
+                    model, k, belief.mean, rng,
+                    {"calibrate_projection": True,
+                     "projection_sd": case._cache[("projection_sd", n_train)], **settings})
+            return shared[k]
 
-        diag = {f"{name}_{k}": v for k, v in learned.noise.as_dict().items()}
+        diag = {f"{name}_{k}": v for k, v in learned.noise.as_dict().items()
+                if k in ("K_walk", "bias_walk", "stroke_sd")}
         diag["projection_sd"] = case._cache[("projection_sd", n_train)]
         probs.append(FilterProblem(
             model=model, measurements=np.asarray(model.measurements),
@@ -403,7 +415,7 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
             forecast={"horizon": case.horizon},
             filter_options={"robust_df": float(settings.get("robust_df", 4.0))}
             if filter_kind == "pf" else {}, diagnostics=diag))
-    return ModelSet(tuple(probs), tuple(ROBUST_FORMS))
+    return ModelSet(tuple(probs), tuple(case._cache[key]), weight_filter="kf")
 
 
 register_model("clutch_archard", clutch_problem,

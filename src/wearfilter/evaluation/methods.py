@@ -36,7 +36,7 @@ from wearfilter.evaluation.cases import Case, FilterProblem, Forecasts
 from wearfilter.evaluation.registry import MODELS, ModelSet, register_method
 
 __all__ = ["MethodContext", "filter_method", "run_filter", "method_dxs_mc",
-           "method_dxs_stroke", "method_baseline", "model_weights", "mix_forecasts"]
+           "method_dxs_stroke", "method_baseline", "model_weights"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,42 +120,69 @@ def model_weights(logliks, prior) -> np.ndarray:
     return w / w.sum()
 
 
-def mix_forecasts(dists, weights):
-    """The mixture of RUL distributions (one horizon) with the given weights."""
-    from wearfilter.prognostics import RULDistribution
+class _FormMixture:
+    """The forms of a model set as one model for :func:`forecast_rul`: the state is a form's
+    state plus the form's index as a last column, and :meth:`propagate` advances each
+    form's paths with that form's own process (the usage scenarios are shared)."""
 
-    keep = [(d, float(w)) for d, w in zip(dists, weights) if w > 0]
-    if len(keep) == 1:
-        return keep[0][0]
-    samples = np.concatenate([d.samples for d, _ in keep])
-    cens = np.concatenate([d.censored for d, _ in keep])
-    w = np.concatenate([w * (d.weights if d.weights is not None
-                             else np.full(d.n, 1.0 / d.n)) for d, w in keep])
-    return RULDistribution(samples, cens, keep[0][0].horizon, w)
+    def __init__(self, models) -> None:
+        self.models = tuple(models)
+        self.threshold = self.models[0].threshold
+
+    def propagate(self, x, inputs, *, rng=None):
+        out = np.empty((len(inputs),) + x.shape)
+        form = x[:, -1].astype(int)
+        for i in np.unique(form):  # loop over the forms present
+            rows = np.flatnonzero(form == i)
+            out[:, rows, :-1] = self.models[i].propagate(x[rows, :-1], inputs, rng=rng)
+            out[:, rows, -1] = i
+        return out
+
+
+class _MixtureSample:
+    """Samples of the forms' beliefs in proportion to their weights, tagged by form."""
+
+    def __init__(self, beliefs, weights) -> None:
+        self.beliefs, self.weights = beliefs, np.asarray(weights, dtype=float)
+
+    def sample(self, n, rng=None):
+        counts = np.floor(n * self.weights).astype(int)
+        counts[np.argmax(self.weights)] += n - counts.sum()
+        parts = [np.column_stack([b.sample(c, rng=rng), np.full(c, i, dtype=float)])
+                 for i, (b, c) in enumerate(zip(self.beliefs, counts)) if c > 0]
+        return np.vstack(parts)
 
 
 def _averaged(kind, mset, ctx) -> Forecasts:
-    """Bayesian model averaging over the forms of a :class:`ModelSet` (see there)."""
+    """Bayesian model averaging over the forms of a :class:`ModelSet` (see there): the
+    forecast draws each form's share of the paths from its belief and propagates it with
+    its own process under the shared usage scenarios."""
+    from wearfilter.prognostics import forecast_rul
+
     n = int(ctx.settings["n_samples"])
     runs = []
     for prob in mset.problems:
         f = _make_filter(kind, prob, ctx.settings, ctx.rng.spawn(1)[0])
         runs.append((prob, run_filter(f, prob.measurements, prob.inputs, ctx.case.steps)))
+    weigh = runs
+    if mset.weight_filter is not None and mset.weight_filter != kind:
+        weigh = [(p, run_filter(_make_filter(mset.weight_filter, p, ctx.settings, None),
+                                p.measurements, p.inputs, ctx.case.steps))
+                 for p in mset.problems]
+    mixture = _FormMixture([p.model for p in mset.problems])
     dists, diags = [], []
     for k in ctx.case.steps:
-        w = model_weights([h.logliks[:k] for _, h in runs], mset.prior)
-        w = np.where((w >= 1e-3) & (np.round(n * w) >= 1), w, 0.0)
-        w = w / w.sum()
+        w = model_weights([h.logliks[:k] for _, h in weigh], mset.prior)
+        beliefs = [h.belief_at(k) for _, h in runs]
+        top = int(np.argmax(w))
+        future = mset.problems[top].future(k, beliefs[top], ctx.rng)
+        dists.append(forecast_rul(_MixtureSample(beliefs, w), mixture, future, n_samples=n,
+                                  rng=ctx.rng, **mset.problems[top].forecast))
         d = {}
-        parts = []
-        for (prob, hist), wi in zip(runs, w):
+        for prob, _ in runs:
             d.update(prob.diagnostics)
-            if wi > 0:
-                parts.append(_forecast_one(kind, prob, ctx, k, hist.belief_at(k), hist,
-                                           int(round(n * wi)))[0])
         if kind == "pf":
             d["min_ess"] = float(min(np.nanmin(h.ess[:k]) for _, h in runs))
-        dists.append(mix_forecasts(parts, w[w > 0]))
         d.update({f"weight_{name}": float(wi) for name, wi in zip(mset.names, w)})
         diags.append(d)
     return Forecasts(dists, diags)

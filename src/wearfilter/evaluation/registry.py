@@ -91,11 +91,16 @@ class ModelSet:
         Their names (diagnostic columns ``weight_<name>``).
     prior : tuple of float, optional
         Prior probabilities of the forms (default: equal).
+    weight_filter : str or None
+        Filter kind whose marginal likelihoods weight the forms for every filter method
+        (``"kf"``: the exact Kalman likelihood of a linear-Gaussian summary, not a particle
+        filter's noisy estimate); None: each method's own.
     """
 
     problems: tuple
     names: tuple
     prior: tuple | None = None
+    weight_filter: str | None = None
 
     def __post_init__(self) -> None:
         n = len(self.problems)
