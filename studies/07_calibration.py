@@ -67,7 +67,8 @@ def main(n_runs: int = 12, seed: int = 2024, worlds=("exact", "realistic"),
          out_dir: str | Path = "study_outputs/07_calibration") -> pd.DataFrame:
     out = Path(out_dir)
     filt = {"training_units": int(training_units)}
-    settings = {"kf": filt, "ukf": filt, "pf": {**filt, "n_particles": int(n_particles)}}
+    settings = {m: ({**filt, "n_particles": int(n_particles)} if m == "pf" else dict(filt))
+                for m in methods if m in ("kf", "ekf", "ukf", "pf")}
     config = StudyConfig(source=ClutchSource(n_runs=int(n_runs)), methods=tuple(methods),
                          seed=int(seed), settings=settings)
     metrics = run_worlds(config, worlds, out, overwrite=True, workers=int(workers),

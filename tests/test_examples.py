@@ -21,6 +21,8 @@ TINY = {
     "studies/05_forecast.py": {"n_particles": 300, "n_samples": 300},
     "studies/06_real_data.py": {"n_particles": 200, "n_samples": 200,
                                 "prediction_fractions": (0.5,)},
+    "studies/07_calibration.py": {"n_runs": 1, "n_particles": 100, "training_units": 1,
+                                  "methods": ("dxs_stroke", "kf"), "worlds": ("realistic",)},
     "examples/custom_model.py": {"n_units": 5, "n_samples": 200},
     "examples/custom_method.py": {"n_runs": 1, "n_samples": 200},
 }

@@ -797,10 +797,18 @@ def test_particle_filter_with_custom_transition_and_initial_sampler():
 # --------------------------------------------------------------------------------------------
 # nonlinear model: tracking and interval coverage of the static parameter
 # --------------------------------------------------------------------------------------------
-def _coverage(n_runs, n_particles, seed=7, T=30):
+def exact_log_rate_posterior(m, ys):
+    """Exact posterior of the log growth rate on a grid (tests/test_calibration.py)."""
+    from test_calibration import exact_log_rate_posterior as exact_posterior
+
+    return exact_posterior(m, ys)
+
+
+def _coverage(n_runs, n_particles, seed=7, T=30, exact=False):
     m = ExponentialGrowthModel()
     hits = {"ekf": 0, "ukf": 0, "pf": 0}
     z = {k: [] for k in hits}
+    per_run = {k: [] for k in (*hits, "exact")}
     for ss in child_seeds(seed, n_runs):
         g = np.random.default_rng(ss)
         states, ys = m.simulate(T, rng=g)  # truth drawn from the prior: Bayesian coverage
@@ -811,14 +819,24 @@ def _coverage(n_runs, n_particles, seed=7, T=30):
             ("pf", ParticleFilter(m, n_particles, rng=g)),
         ):
             last = f.run(ys).table.iloc[-1]
-            hits[key] += bool(last.log_rate_q05 <= theta <= last.log_rate_q95)
+            hit = bool(last.log_rate_q05 <= theta <= last.log_rate_q95)
+            hits[key] += hit
+            per_run[key].append(hit)
             z[key].append((last.level_mean - states[-1, 0]) / last.level_std)
+        if exact:
+            grid, w = exact_log_rate_posterior(m, ys)
+            c = np.cumsum(w)
+            per_run["exact"].append(bool(grid[np.searchsorted(c, 0.05)] <= theta
+                                         <= grid[np.searchsorted(c, 0.95)]))
+    if exact:
+        return hits, {k: np.asarray(v) for k, v in z.items()}, {
+            k: np.asarray(v) for k, v in per_run.items()}
     return hits, {k: np.asarray(v) for k, v in z.items()}
 
 
 def _check_coverage(hits, z, n_runs, check_upper):
     # binomial band: 90 % nominal, K_SIGMA binomial standard deviations of the hit count
-    # (the EKF's linearisation under-covers slightly: 351/400 = 0.88 in a long check)
+    # (tests/test_calibration.py compares the filters with the exact posterior, paired)
     sd = math.sqrt(n_runs * 0.9 * 0.1)
     for key, h in hits.items():
         assert h >= 0.9 * n_runs - K_SIGMA * sd, (key, h, n_runs)
@@ -838,9 +856,20 @@ def test_nonlinear_growth_interval_coverage_fast():
 
 @pytest.mark.slow
 def test_nonlinear_growth_interval_coverage_slow():
+    """300 runs of seed 8: the filters cover 86-88 %, but so does the exact posterior of the
+    same runs (88.3 %; 90.5 % over 1,000 runs): the shortfall is mostly the Monte Carlo error
+    of these 300 truths.  So the exact posterior is checked against the nominal band, and
+    each filter against the exact posterior, paired (McNemar: the hit counts may differ by
+    K_SIGMA sqrt(discordant runs) only)."""
     n = 300
-    hits, z = _coverage(n, 1000, seed=8)
+    hits, z, per_run = _coverage(n, 1000, seed=8, exact=True)
     _check_coverage(hits, z, n, check_upper=True)
+    ex = per_run["exact"]
+    assert abs(ex.sum() - 0.9 * n) <= K_SIGMA * math.sqrt(n * 0.9 * 0.1)
+    for key in hits:
+        f = per_run[key]
+        assert abs(int(f.sum()) - int(ex.sum())) <= K_SIGMA * math.sqrt(
+            max(int(np.sum(f != ex)), 1)), key
 
 
 # --------------------------------------------------------------------------------------------
