@@ -194,6 +194,7 @@ def test_the_forecaster_never_sees_the_future_schedule():
     ctx = MethodContext(case, {"usage_scenarios": 4}, np.random.default_rng(0))
     prob = ctx.problem("kf")
     k = case.steps[0]
+    prob = getattr(prob, "problems", (prob,))[0]  # one form of a model set
     belief = prob.model.initial_belief()
     a = prob.future(k, belief, np.random.default_rng(1))
     e = case.run.engagements

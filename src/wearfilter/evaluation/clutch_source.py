@@ -346,7 +346,9 @@ def projection_error_sd(cases, models) -> float:
             sched = pd.DataFrame({"rpm": fut["rpm_cmd"].to_numpy(float),
                                   "idle_time": fut["idle_time"].to_numpy(float),
                                   "ambient_temp": fut["ambient_temp"].to_numpy(float)})
-            wear = max(float(np.nanmean(model.measurements[max(k - 20, 0):k, 0])), 0.0)
+            seen = model.measurements[:k, 0]
+            seen = seen[np.isfinite(seen)][-20:]  # the last 20 readings (dropouts come in runs)
+            wear = max(float(seen.mean()), 0.0) if seen.size else 0.0
             proj = model.table.project(sched, start_temp=float(fut["start_temp"].iloc[0]),
                                        wear=wear, wear_coefficient=float(model.K_prior[0]),
                                        hardness=model.hardness)
