@@ -356,6 +356,15 @@ class UnitCase(Case):
     plan: object = None
     data: object = None
     default_model: str = "fleet"
+    _train: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def train(self) -> DegradationData:
+        """Every other unit of the data set (the training units of this unit), built on
+        first use: for user models that fit their own prior (O(readings))."""
+        if "train" not in self._train:
+            self._train["train"] = self.data.leave_one_out(self.unit)[0]
+        return self._train["train"]
 
     @property
     def train(self):
