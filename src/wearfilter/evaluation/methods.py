@@ -153,6 +153,21 @@ class _MixtureSample:
         return np.vstack(parts)
 
 
+def _weight_run(kind, name, prob, ctx):
+    """The history of the deterministic filter ``kind`` (a Kalman filter: no random draws)
+    on form ``name``, kept in the case's cache when it has one, so the methods of one unit
+    share it."""
+    cache = getattr(ctx.case, "_cache", None)
+    key = ("weight_run", kind, name, tuple(ctx.case.steps))
+    if cache is not None and key in cache:
+        return cache[key]
+    hist = run_filter(_make_filter(kind, prob, ctx.settings, None), prob.measurements,
+                      prob.inputs, ctx.case.steps)
+    if cache is not None:
+        cache[key] = hist
+    return hist
+
+
 def _averaged(kind, mset, ctx) -> Forecasts:
     """Bayesian model averaging over the forms of a :class:`ModelSet` (see there): the
     forecast draws each form's share of the paths from its belief and propagates it with
@@ -161,14 +176,16 @@ def _averaged(kind, mset, ctx) -> Forecasts:
 
     n = int(ctx.settings["n_samples"])
     runs = []
-    for prob in mset.problems:
+    for name, prob in zip(mset.names, mset.problems):
+        if kind == mset.weight_filter:
+            runs.append((prob, _weight_run(kind, name, prob, ctx)))
+            continue
         f = _make_filter(kind, prob, ctx.settings, ctx.rng.spawn(1)[0])
         runs.append((prob, run_filter(f, prob.measurements, prob.inputs, ctx.case.steps)))
     weigh = runs
     if mset.weight_filter is not None and mset.weight_filter != kind:
-        weigh = [(p, run_filter(_make_filter(mset.weight_filter, p, ctx.settings, None),
-                                p.measurements, p.inputs, ctx.case.steps))
-                 for p in mset.problems]
+        weigh = [(p, _weight_run(mset.weight_filter, name, p, ctx))
+                 for name, p in zip(mset.names, mset.problems)]
     mixture = _FormMixture([p.model for p in mset.problems])
     dists, diags = [], []
     for k in ctx.case.steps:
