@@ -366,15 +366,6 @@ class UnitCase(Case):
             self._train["train"] = self.data.leave_one_out(self.unit)[0]
         return self._train["train"]
 
-    @property
-    def train(self):
-        """The other units of the data set (a :class:`~wearfilter.fleet.DegradationData`;
-        iterate it for ``(unit, t, y)``): what a custom model may fit its prior on.  Built on
-        access (a copy of the readings without this unit)."""
-        if self.data is None:
-            raise ValueError(f"unit {self.unit!r}: the case carries no data set")
-        return self.data.leave_one_out(self.unit)[0]
-
     def noise(self, measurement: str):
         """Filter noise of the unit's group for ``measurement``."""
         return self.noises[measurement]
