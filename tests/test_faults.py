@@ -132,7 +132,8 @@ def test_bad_arguments_are_refused_before_anything_is_deleted(tmp_path, capsys):
     # a data study into a simulated study's folder is refused, its metrics untouched
     csv = tmp_path / "d.csv"
     csv.write_text("unit,time,value\n" + "".join(
-        f"u{u},{t},{0.1 * (u + 1) * t}\n" for u in range(4) for t in range(6)))
+        f"u{u},{t},{0.1 * (u + 1) * t + 0.01 * ((3 * u + 5 * t) % 7)}\n"
+        for u in range(4) for t in range(6)))
     code = cli_main(["study", "--data", str(csv), "--threshold", "1", "--out", str(out),
                      "--quiet", "--workers", "1"])
     _one_line_error(capsys, code, 2, "different study configuration")
@@ -162,6 +163,13 @@ def test_generate_checks_existing_runs_against_the_request(tmp_path, capsys):
     assert {p.name: p.read_bytes() for p in out.iterdir()} == first
     code = cli_main(["generate", "--runs", "-1", "--out", str(out)])
     _one_line_error(capsys, code, 2, "-1 is invalid")
+    # a folder of something else (a study's units, notes) is not a runs folder
+    study = tmp_path / "units"
+    study.mkdir()
+    (study / "unit_0000.json").write_text("{}")
+    code = cli_main([*args[:-2], "--out", str(study)])
+    _one_line_error(capsys, code, 2, "not run files", "unit_0000.json")
+    assert sorted(p.name for p in study.iterdir()) == ["unit_0000.json"]
 
 
 # ----------------------------------------------------------------------------- gates ---

@@ -33,10 +33,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from wearfilter.evaluation.cases import Case, FilterProblem, Forecasts
-from wearfilter.evaluation.registry import MODELS, register_method
+from wearfilter.evaluation.registry import MODELS, ModelSet, register_method
 
 __all__ = ["MethodContext", "filter_method", "run_filter", "method_dxs_mc",
-           "method_dxs_stroke", "method_baseline"]
+           "method_dxs_stroke", "method_baseline", "model_weights"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,24 +99,128 @@ def _make_filter(kind: str, prob: FilterProblem, settings: Mapping, rng):
             "ukf": UnscentedKalmanFilter}[kind](prob.model)
 
 
-def filter_method(kind: str):
-    """The method "filter of ``kind`` (kf, ekf, ukf, pf) + ``forecast_rul``"."""
+def _forecast_one(kind, prob, ctx, k, belief, hist, n):
     from wearfilter.prognostics import forecast_rul
+
+    dist = forecast_rul(belief, prob.model, prob.future(k, belief, ctx.rng), n_samples=n,
+                        rng=ctx.rng, **prob.forecast)
+    d = dict(prob.diagnostics)
+    if kind == "pf":
+        d["min_ess"] = float(np.nanmin(hist.ess[:k]))
+    return dist, d
+
+
+def model_weights(logliks, prior) -> np.ndarray:
+    """Posterior probabilities of model forms from their log marginal likelihoods (each
+    form's filter's summed step log-likelihoods) and prior probabilities; steps a filter
+    ignored (``-inf``, NaN) count as 0 for every form."""
+    ll = np.array([float(np.sum(np.where(np.isfinite(v), v, 0.0))) for v in logliks])
+    lw = ll + np.log(np.asarray(prior, dtype=float))
+    w = np.exp(lw - lw.max())
+    return w / w.sum()
+
+
+class _FormMixture:
+    """The forms of a model set as one model for :func:`forecast_rul`: the state is a form's
+    state plus the form's index as a last column, and :meth:`propagate` advances each
+    form's paths with that form's own process (the usage scenarios are shared)."""
+
+    def __init__(self, models) -> None:
+        self.models = tuple(models)
+        self.threshold = self.models[0].threshold
+
+    def propagate(self, x, inputs, *, rng=None):
+        out = np.empty((len(inputs),) + x.shape)
+        form = x[:, -1].astype(int)
+        for i in np.unique(form):  # loop over the forms present
+            rows = np.flatnonzero(form == i)
+            out[:, rows, :-1] = self.models[i].propagate(x[rows, :-1], inputs, rng=rng)
+            out[:, rows, -1] = i
+        return out
+
+
+class _MixtureSample:
+    """Samples of the forms' beliefs in proportion to their weights, tagged by form."""
+
+    def __init__(self, beliefs, weights) -> None:
+        self.beliefs, self.weights = beliefs, np.asarray(weights, dtype=float)
+
+    def sample(self, n, rng=None):
+        counts = np.floor(n * self.weights).astype(int)
+        counts[np.argmax(self.weights)] += n - counts.sum()
+        parts = [np.column_stack([b.sample(c, rng=rng), np.full(c, i, dtype=float)])
+                 for i, (b, c) in enumerate(zip(self.beliefs, counts)) if c > 0]
+        return np.vstack(parts)
+
+
+def _weight_run(kind, name, prob, ctx):
+    """The history of the deterministic filter ``kind`` (a Kalman filter: no random draws)
+    on form ``name``, kept in the case's cache when it has one, so the methods of one unit
+    share it."""
+    cache = getattr(ctx.case, "_cache", None)
+    key = ("weight_run", kind, name, tuple(ctx.case.steps))
+    if cache is not None and key in cache:
+        return cache[key]
+    hist = run_filter(_make_filter(kind, prob, ctx.settings, None), prob.measurements,
+                      prob.inputs, ctx.case.steps)
+    if cache is not None:
+        cache[key] = hist
+    return hist
+
+
+def _averaged(kind, mset, ctx) -> Forecasts:
+    """Bayesian model averaging over the forms of a :class:`ModelSet` (see there): the
+    forecast draws each form's share of the paths from its belief and propagates it with
+    its own process under the shared usage scenarios."""
+    from wearfilter.prognostics import forecast_rul
+
+    n = int(ctx.settings["n_samples"])
+    runs = []
+    for name, prob in zip(mset.names, mset.problems):
+        if kind == mset.weight_filter:
+            runs.append((prob, _weight_run(kind, name, prob, ctx)))
+            continue
+        f = _make_filter(kind, prob, ctx.settings, ctx.rng.spawn(1)[0])
+        runs.append((prob, run_filter(f, prob.measurements, prob.inputs, ctx.case.steps)))
+    weigh = runs
+    if mset.weight_filter is not None and mset.weight_filter != kind:
+        weigh = [(p, _weight_run(mset.weight_filter, name, p, ctx))
+                 for name, p in zip(mset.names, mset.problems)]
+    mixture = _FormMixture([p.model for p in mset.problems])
+    dists, diags = [], []
+    for k in ctx.case.steps:
+        w = model_weights([h.logliks[:k] for _, h in weigh], mset.prior)
+        beliefs = [h.belief_at(k) for _, h in runs]
+        top = int(np.argmax(w))
+        future = mset.problems[top].future(k, beliefs[top], ctx.rng)
+        dists.append(forecast_rul(_MixtureSample(beliefs, w), mixture, future, n_samples=n,
+                                  rng=ctx.rng, **mset.problems[top].forecast))
+        d = {}
+        for prob, _ in runs:
+            d.update(prob.diagnostics)
+        if kind == "pf":
+            d["min_ess"] = float(min(np.nanmin(h.ess[:k]) for _, h in runs))
+        d.update({f"weight_{name}": float(wi) for name, wi in zip(mset.names, w)})
+        diags.append(d)
+    return Forecasts(dists, diags)
+
+
+def filter_method(kind: str):
+    """The method "filter of ``kind`` (kf, ekf, ukf, pf) + ``forecast_rul``"; on a
+    :class:`~wearfilter.evaluation.ModelSet` the model-averaged forecast."""
 
     def method(ctx: MethodContext) -> Forecasts:
         prob = ctx.problem(kind)
+        if isinstance(prob, ModelSet):
+            return _averaged(kind, prob, ctx)
         # the filter draws from its own child stream, the forecasts from ctx.rng
         f = _make_filter(kind, prob, ctx.settings, ctx.rng.spawn(1)[0])
         hist = run_filter(f, prob.measurements, prob.inputs, ctx.case.steps)
         dists, diags = [], []
         for k in ctx.case.steps:
-            b = hist.belief_at(k)
-            dists.append(forecast_rul(b, prob.model, prob.future(k, b, ctx.rng),
-                                      n_samples=int(ctx.settings["n_samples"]), rng=ctx.rng,
-                                      **prob.forecast))
-            d = dict(prob.diagnostics)
-            if kind == "pf":
-                d["min_ess"] = float(np.nanmin(hist.ess[:k]))
+            dist, d = _forecast_one(kind, prob, ctx, k, hist.belief_at(k), hist,
+                                    int(ctx.settings["n_samples"]))
+            dists.append(dist)
             diags.append(d)
         return Forecasts(dists, diags)
 
