@@ -346,7 +346,9 @@ def projection_error_sd(cases, models) -> float:
             sched = pd.DataFrame({"rpm": fut["rpm_cmd"].to_numpy(float),
                                   "idle_time": fut["idle_time"].to_numpy(float),
                                   "ambient_temp": fut["ambient_temp"].to_numpy(float)})
-            wear = max(float(np.nanmean(model.measurements[max(k - 20, 0):k, 0])), 0.0)
+            seen = model.measurements[:k, 0]
+            seen = seen[np.isfinite(seen)][-20:]  # the last readings (dropouts skipped)
+            wear = max(float(np.median(seen)), 0.0) if seen.size else 0.0
             proj = model.table.project(sched, start_temp=float(fut["start_temp"].iloc[0]),
                                        wear=wear, wear_coefficient=float(model.K_prior[0]),
                                        hardness=model.hardness)
@@ -396,15 +398,12 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
                                 learned[name])
         case._cache[key] = forms
     probs = []
-    shared: dict = {}  # one set of usage scenarios per prediction point, for every form
     for name, (model, learned) in case._cache[key].items():
         def future(k, belief, rng, model=model):
-            if k not in shared:
-                shared[k] = case.future_usage(
-                    model, k, belief.mean, rng,
-                    {"calibrate_projection": True,
-                     "projection_sd": case._cache[("projection_sd", n_train)], **settings})
-            return shared[k]
+            return case.future_usage(
+                model, k, belief.mean, rng,
+                {"calibrate_projection": True,
+                 "projection_sd": case._cache[("projection_sd", n_train)], **settings})
 
         diag = {f"{name}_{k}": v for k, v in learned.noise.as_dict().items()
                 if k in ("K_walk", "bias_walk", "stroke_sd")}

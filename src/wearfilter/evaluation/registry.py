@@ -113,6 +113,16 @@ class ModelSet:
                              "probabilities")
         object.__setattr__(self, "prior", tuple(v / sum(p) for v in p))
 
+    @property
+    def model(self):
+        """The first form's model (for callers that need one, e.g. its future usage)."""
+        return self.problems[0].model
+
+    @property
+    def future(self):
+        """The first form's future usage (the usage of a case does not depend on the form)."""
+        return self.problems[0].future
+
 
 METHODS: dict[str, Method] = {}
 MODELS: dict[str, ModelBuilder] = {}
