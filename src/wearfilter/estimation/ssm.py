@@ -309,12 +309,12 @@ class StateSpaceModel(ABC):
         x = self._states(x)
         fx = np.asarray(self.transition_mean(x, u), dtype=float)
         xbar = np.full(x.shape[0], 1.0 / x.shape[0]) @ x  # cloud mean (fast row reduction)
-        Q = checked_cov("process_cov", self.process_cov(xbar, u), self.n_states)
+        L = _noise_factor(self.process_cov(xbar, u), self.n_states)
         if eps is None:
             eps = as_generator(rng).standard_normal(x.shape)
         else:
             eps = check_array("eps", eps, shape=x.shape)
-        return fx + eps @ psd_sqrt(Q).T  # x' = f(x) + L eps
+        return fx + eps @ L.T  # x' = f(x) + L eps
 
     def propagate(
         self, x: np.ndarray, inputs: Sequence[Inputs], *, rng: RNGLike = None
@@ -448,3 +448,28 @@ class StateSpaceModel(ABC):
             states[t + 1] = x[0]
             ys[t] = self.sample_measurement(x, u, rng=g)[0]
         return states, ys
+
+
+#: Factors of recently seen process covariances, by value (a forecast steps with the same
+#: ``Q`` many times; a singular ``Q`` would otherwise need an eigen-decomposition per step).
+_FACTORS: dict[bytes, np.ndarray] = {}
+
+
+def _noise_factor(Q: object, d: int) -> np.ndarray:
+    """``L`` with ``L L' = Q`` for a checked process covariance ``Q`` (d, d); the same
+    values give the same (cached, read-only) factor."""
+    if type(Q) is np.ndarray and Q.dtype == np.float64 and Q.shape == (d, d):
+        key = Q.tobytes()
+        L = _FACTORS.get(key)
+        if L is not None:
+            return L
+    else:
+        key = None
+    L = psd_sqrt(checked_cov("process_cov", Q, d))
+    if key is not None:
+        if len(_FACTORS) >= 32:
+            _FACTORS.pop(next(iter(_FACTORS)))
+        L.setflags(write=False)
+        _FACTORS[key] = L
+    return L
+
