@@ -247,7 +247,14 @@ def alpha_lambda_figure(forecasts, config, *, title: str | None = None) -> Figur
         jit = frac + rng.uniform(-0.012, 0.012, len(frac))
         ax.vlines(jit, d["lower_90"] / life, d["upper_90"] / life, color="C0", alpha=0.35,
                   lw=1)
-        ax.plot(jit, d["median"] / life, ".", color="C3", ms=3, label="median (90 % bar)")
+        rel = d["median"] / life
+        ax.plot(jit, rel, ".", color="C3", ms=3, label="median (90 % bar)")
+        off = rel > 1.2
+        if off.any():  # medians above the chart: a marker on its top edge, and how many
+            ax.plot(jit[off], np.full(int(off.sum()), 1.185), "^", color="C3", ms=4,
+                    label="median above 1.2")
+            ax.text(0.02, 1.13, f"{int(off.sum())} of {len(rel)} medians above 1.2",
+                    fontsize=7, color="C3")
         ax.set_title(m, fontsize=10)
         ax.set_xlim(0, 1)
         ax.set_ylim(0, 1.2)
