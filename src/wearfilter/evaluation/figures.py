@@ -272,15 +272,16 @@ def alpha_lambda_figure(forecasts, config, *, title: str | None = None) -> Figur
 
 def coverage_figure(forecasts, config, *, title: str | None = None) -> Figure:
     """Empirical coverage of central intervals against the nominal level (from the PIT
-    values), per method, with the binomial 95 % band of a calibrated forecaster."""
+    values), per method, with the binomial 95 % band of a calibrated forecaster counted over
+    the independent units (the forecasts of one unit are correlated)."""
     methods = list(dict.fromkeys(forecasts["method"]))
     f = forecasts[~forecasts["censored"].astype(bool) & forecasts["pit"].notna()]
     nominal = np.linspace(0.05, 0.99, 40)
     fig, ax = new_figure(1, 1, figsize=(6.5, 5.5))
-    n_max = 0
+    n_max = 0  # independent units: forecasts of one unit are correlated (scoring module)
     for j, m in enumerate(methods):
         p = f.loc[f["method"] == m, "pit"].to_numpy(float)
-        n_max = max(n_max, p.size)
+        n_max = max(n_max, int(f.loc[f["method"] == m, "unit"].nunique()))
         if not p.size:
             continue  # nothing failed: no coverage to draw
         cov = [np.mean(np.abs(p - 0.5) <= lv / 2) for lv in nominal]
@@ -288,7 +289,7 @@ def coverage_figure(forecasts, config, *, title: str | None = None) -> Figure:
     if n_max:
         band = 1.96 * np.sqrt(nominal * (1 - nominal) / n_max)
         ax.fill_between(nominal, nominal - band, nominal + band, color="k", alpha=0.1,
-                        label=f"95 % band (n = {n_max})")
+                        label=f"95 % band ({n_max} units)")
     ax.plot([0, 1], [0, 1], color="k", lw=0.8)
     ax.set_xlabel("nominal central-interval level")
     ax.set_ylabel("empirical coverage of the true RUL")
