@@ -15,6 +15,13 @@ with seed ``run_seed(seed, i)`` under ``profiles[i % len(profiles)]`` until the 
   uncertainty;
 * the measured stroke growth as health indicator (missing readings interpolated).
 
+In every world but the exact one the filters' default model is ``"clutch_robust"``
+(:func:`robust_problem`): :class:`~wearfilter.estimation.ClutchRobustModel` with its noise
+learned by maximum marginal likelihood on a seeded training fleet of other units
+(:func:`training_fleet_noise`), in several forms averaged by marginal likelihood
+(:class:`~wearfilter.evaluation.ModelSet`), its projected future conditions calibrated on
+the unit's history (:meth:`ClutchCase.projection_calibration`).
+
 Time is counted in engagements; the RUL is in engagements.
 
 The recommended import is::
