@@ -174,6 +174,12 @@ class ClutchSource:
             origin=self, study_seed=int(seed))
 
     def method_defaults(self, name: str) -> dict:
+        """The particle filter on the robust model (every world but the exact one) uses a
+        Liu-West shrinkage of 0.9: with the study default 0.995 its cloud of the slowly
+        varying parameters impoverishes and it loses the split of the reading between wear
+        and sensor bias in some units (its log-likelihood is lower)."""
+        if name == "pf" and not self.world.is_exact:
+            return {"shrinkage": 0.9}
         return {}
 
 
