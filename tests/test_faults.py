@@ -63,7 +63,14 @@ def _start_study(out: Path, *extra: str) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "wearfilter", "study", *FAST, "--workers", "2",
            "--out", str(out), *extra]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_default_sigint)
+
+
+def _default_sigint() -> None:
+    """A terminal's SIGINT for the child: a job started in the background by a
+    non-interactive shell (``cmd &``, as a CI runner may) inherits SIGINT ignored, and
+    Python then keeps ignoring it (no KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait(pred, timeout=120.0, step=0.05) -> bool:
@@ -278,7 +285,7 @@ def test_a_huge_study_does_not_grow_memory_before_units_finish(tmp_path):
                              "1000000", "--profiles", "constant", "--methods", "dxs_stroke",
                              "--workers", "2", "--quiet", "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_default_sigint)
     try:
         assert _wait(lambda: len(list((out / "units").glob("unit_*.json"))) >= 4, 180)
         status = Path(f"/proc/{proc.pid}/status").read_text()
@@ -309,6 +316,7 @@ def test_library_study_interrupt_is_an_exception_not_a_hang(tmp_path):
             print("KEPT", exc.kept, exc.total)
     """)
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       preexec_fn=_default_sigint,
                        timeout=120)
     assert r.returncode == 0, r.stderr
     kept, total = map(int, r.stdout.split()[1:3])
