@@ -47,6 +47,9 @@ def _observed(y: np.ndarray, yhat: np.ndarray, R: np.ndarray):
             "measurement covariance (observed block) is not positive definite: "
             f"eigenvalues {np.linalg.eigvalsh(Ro)!r}"
         )
+    if k == 1:  # one component: the same arithmetic without the (n, 1) matrix products
+        z = r[:, 0] * (1.0 / float(L[0, 0]))
+        return 1, z * z, float(np.log(L[0, 0]))
     if L.flags.f_contiguous:
         Linv = dtrtrs(L, np.eye(k), lower=1)[0]
     else:
