@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import pandas as pd
@@ -64,7 +64,14 @@ from wearfilter.estimation.clutch_parts import (
     wear_conditions,
 )
 from wearfilter.estimation.ssm import Inputs, StateSpaceModel
-from wearfilter.util import RNGLike, as_generator, check_int, check_nonnegative, check_positive
+from wearfilter.util import (
+    RNGLike,
+    as_generator,
+    check_finite,
+    check_int,
+    check_nonnegative,
+    check_positive,
+)
 
 __all__ = ["ClutchRobustModel", "RobustNoise", "RobustPrior", "reading_temperatures",
            "ROBUST_STATES"]
@@ -106,8 +113,7 @@ class RobustNoise:
         check_positive("run_in", self.run_in, "engagements")
 
     def as_dict(self) -> dict:
-        return {"K_walk": self.K_walk, "stroke_sd": self.stroke_sd,
-                "bias_walk": self.bias_walk, "K_scale": self.K_scale, "run_in": self.run_in}
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -143,6 +149,7 @@ class RobustPrior:
         check_nonnegative("K_T_rel_sd", self.K_T_rel_sd, "1/K")
         check_nonnegative("K_run_rel_sd", self.K_run_rel_sd, "-")
         check_nonnegative("bias_sd", self.bias_sd, "m")
+        check_finite("expansion_mean", self.expansion_mean, "m/K")
         check_nonnegative("expansion_sd", self.expansion_sd, "m/K")
         check_positive("T_ref", self.T_ref, "K")
         check_positive("T_cal", self.T_cal, "K")
