@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -411,6 +412,43 @@ def test_learned_noise_recovers_the_simulated_intensities():
     assert abs(fit.stroke_sd / true.stroke_sd - 1) < 5 / math.sqrt(2 * n)
     assert 0.5 < fit.bias_walk / true.bias_walk < 2.0
     assert fit.K_walk < 2e-6  # no drift invented: 1e-7 simulated (20x below its prior scale)
+
+
+def test_running_in_spread_recovers_each_units_time_constant():
+    """Units simulated with running-in time constants 60...200 engagements: each unit's
+    estimate lies within 4 standard errors of its own (the error from the curvature of the
+    unit's log-likelihood in log run_in), and the spread is the predictive sd of the
+    Student-t law of a new unit's log time constant (the formula, on the estimates)."""
+    from wearfilter.estimation import ClutchRobustModel, RobustNoise, learn_run_in_spread
+    from wearfilter.estimation.clutch_learn import unit_loglik
+
+    noise = RobustNoise(K_walk=0.0, stroke_sd=5e-6, bias_walk=0.2e-6, run_in=100.0)
+    taus = np.array([60.0, 80.0, 110.0, 150.0, 200.0])
+    units = []
+    for s, tau in enumerate(taus):
+        sim = ClutchRobustModel(noise=replace(noise, run_in=tau), temperature_dependent=False)
+        us = pd.DataFrame(_robust_inputs(900, seed=s))
+        k = sim.K_prior[0]
+        x0 = np.array([0.0, k, 0.0, 0.0, 0.0, 0.5 * k])
+        _, ys = sim.simulate(900, us, rng=np.random.default_rng(20 + s), x0=x0)
+        units.append(ClutchRobustModel(inputs=us, measurements_data=ys))
+    spread, est = learn_run_in_spread(units, noise)
+    assert est.shape == (5,)
+    for m, t_hat, t in zip(units, est, taus):
+        mm = m.with_noise(noise, temperature_dependent=False, running_in=True)
+
+        def ll(lt, mm=mm):
+            return unit_loglik(mm.with_noise(replace(noise, run_in=math.exp(lt))))
+
+        h = 0.05
+        lt = math.log(t_hat)
+        curv = -(ll(lt + h) - 2.0 * ll(lt) + ll(lt - h)) / h ** 2
+        assert curv > 0
+        assert abs(lt - math.log(t)) < 4.0 / math.sqrt(curv), (t_hat, t)
+    s = np.std(np.log(est), ddof=1)
+    assert spread == pytest.approx(s * math.sqrt((1 + 1 / 5) * 4 / 2), rel=1e-12)
+    with pytest.raises(ValueError, match="models has 1 unit"):
+        learn_run_in_spread(units[:1], noise)
 
 
 def test_robust_forecast_keeps_measurement_effects_out_of_the_wear():

@@ -14,7 +14,7 @@ from wearfilter.estimation.beliefs import (
     SigmaPoints,
     default_state_names,
 )
-from wearfilter.estimation.clutch_learn import LearnedNoise, learn_noise
+from wearfilter.estimation.clutch_learn import LearnedNoise, learn_noise, learn_run_in_spread
 from wearfilter.estimation.clutch_model import WEAR_INPUTS, ClutchWearModel
 from wearfilter.estimation.clutch_robust import ClutchRobustModel, RobustNoise, RobustPrior
 from wearfilter.estimation.covariance import check_cov, psd_sqrt
@@ -44,6 +44,7 @@ from wearfilter.estimation.particle import (
     roughen,
 )
 from wearfilter.estimation.particle_belief import ParticleBelief
+from wearfilter.estimation.rbpf import ConditionalGaussianBelief, RaoBlackwellParticleFilter
 from wearfilter.estimation.resampling import (
     RESAMPLERS,
     ess,
@@ -88,6 +89,7 @@ __all__ = [
     "RobustNoise",
     "RobustPrior",
     "learn_noise",
+    "learn_run_in_spread",
     "LearnedNoise",
     "WEAR_INPUTS",
     "kf_predict",
@@ -109,4 +111,6 @@ __all__ = [
     "ExtendedKalmanFilter",
     "UnscentedKalmanFilter",
     "ParticleFilter",
+    "RaoBlackwellParticleFilter",
+    "ConditionalGaussianBelief",
 ]

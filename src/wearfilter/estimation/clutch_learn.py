@@ -3,9 +3,10 @@
 Overview
 --------
 The random walk of the wear coefficient ``K_walk``, the stroke noise ``stroke_sd``, the
-random walk of the sensor bias ``bias_walk`` and the fleet-level scale of the coefficient
-``K_scale`` of :class:`~wearfilter.estimation.ClutchRobustModel` are chosen by **maximum
-marginal likelihood** over a training fleet of *other* units (run to failure in the past):
+random walk of the sensor bias ``bias_walk``, the fleet-level scale of the coefficient
+``K_scale`` and, for the form with running-in, its time constant ``run_in`` of
+:class:`~wearfilter.estimation.ClutchRobustModel` are chosen by **maximum marginal
+likelihood** over a training fleet of *other* units (run to failure in the past):
 
 .. math:: \\hat\\theta = \\arg\\max_\\theta \\sum_{u} \\log p_\\theta(y^{(u)}_{1:T_u}),
 
@@ -13,8 +14,8 @@ with each unit's log-likelihood the Kalman filter's prediction-error decompositi
 :math:`\\sum_t \\log N(\\nu_t; 0, S_t)` on the model's linear-Gaussian summary (exact for it),
 the innovation gate of the filters (readings more than ``gate`` standard deviations away are
 outliers and skipped, as the filters skip them) and NaN readings skipped.  The search is
-Nelder-Mead on the logarithms of the four intensities; the recursion is compiled, so a
-training fleet of a few thousand readings is learned in well under a second.
+Nelder-Mead on the logarithms of the intensities; the recursion is compiled, so a training
+fleet of a few thousand readings is learned in well under a second.
 
 Why a training fleet, not per unit online: early in a life a unit has seen too few readings
 to tell a drifting coefficient from noise, which is when forecasts need the intensities
@@ -30,7 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
@@ -38,7 +39,7 @@ import numpy as np
 from wearfilter.estimation.clutch_robust import ClutchRobustModel, RobustNoise
 from wearfilter.estimation.kalman_core import DEFAULT_GATE
 
-__all__ = ["learn_noise", "LearnedNoise", "unit_loglik", "unit_arrays"]
+__all__ = ["learn_noise", "LearnedNoise", "unit_loglik", "unit_arrays", "learn_run_in_spread"]
 
 _LOG_2PI = math.log(2.0 * math.pi)
 #: bounds of the log-intensities (K_walk and bias_walk relative to their scales)
@@ -207,3 +208,65 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
     n_read = int(sum(np.isfinite(a[3]).sum() for a in arrays))
     return LearnedNoise(noise, -float(res.fun), len(ms), n_read, temperature_dependent,
                         running_in)
+
+
+#: bounds of a unit's running-in time constant in :func:`learn_run_in_spread` [engagements]
+_RUN_IN_BOUNDS = (5.0, 5000.0)
+
+
+def learn_run_in_spread(models: Sequence[ClutchRobustModel], noise: RobustNoise, *,
+                        temperature_dependent: bool = False,
+                        gate: float = DEFAULT_GATE) -> tuple[float, np.ndarray]:
+    """Unit-to-unit spread of the running-in time constant over a training fleet.
+
+    Each unit's own time constant is its maximum-likelihood value with the other (fleet)
+    intensities of ``noise`` held (a bounded search over ``log run_in``).  The spread
+    returned is the standard deviation of the *predictive* law of a new unit's
+    ``log run_in`` given the ``n`` training units: with ``s`` the sample standard
+    deviation of their logarithms (``ddof = 1``), a Student-t law with ``nu = n - 1``
+    degrees of freedom and scale ``s sqrt(1 + 1/n)``, whose standard deviation is
+    ``s sqrt((1 + 1/n) nu / (nu - 2))`` (``nu`` is floored at 3, where the variance of a
+    t law exists: fewer than 4 units are treated as 4).  A few training units give a
+    rough ``s``; the predictive law widens for it.  ``s`` includes each unit's estimation
+    error, so it errs on the wide side too.
+
+    Parameters
+    ----------
+    models : sequence of ClutchRobustModel
+        At least two training units, each with its run attached.
+    noise : RobustNoise
+        The fleet's learned intensities (:func:`learn_noise` with ``running_in=True``).
+    temperature_dependent : bool
+        The model form.
+    gate : float
+        Innovation gate of the likelihood [standard deviations].
+
+    Returns
+    -------
+    (float, ndarray)
+        The predictive standard deviation of a new unit's ``log run_in`` [-] and the
+        training units' time constants [engagements].
+    """
+    from scipy.optimize import minimize_scalar
+
+    if len(models) < 2:
+        raise ValueError(f"models has {len(models)} unit(s): the spread needs at least 2")
+    lo, hi = (math.log(b) for b in _RUN_IN_BOUNDS)
+    taus = []
+    for m in models:
+        m = m.with_noise(noise, temperature_dependent=temperature_dependent, running_in=True)
+        a = unit_arrays(m)
+
+        def nll(log_tau, m=m, a=a):
+            ll = unit_loglik(m.with_noise(replace(noise, run_in=math.exp(log_tau))), a,
+                             gate=gate)
+            return -ll if math.isfinite(ll) else 1e300
+
+        res = minimize_scalar(nll, bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-3})
+        taus.append(math.exp(float(res.x)))
+    taus = np.array(taus)
+    n = taus.size
+    nu = max(n - 1, 3)
+    s = float(np.std(np.log(taus), ddof=1))
+    return s * math.sqrt((1.0 + 1.0 / n) * nu / (nu - 2.0)), taus

@@ -294,9 +294,12 @@ def clutch_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Fil
 #: the model forms of ``"clutch_robust"`` averaged by marginal likelihood:
 #: name -> (temperature-dependent K, running-in transient)
 ROBUST_FORMS = {"running_in_K": (False, True), "thermal_K": (True, True)}
-#: the running-in time constants averaged over, relative to the learned one: one unit's
-#: running-in is faster or slower than the fleet's (form ``running_in_K`` at each factor)
-RUN_IN_FACTORS = {"run_in_fast": 0.5, "running_in_K": 1.0, "run_in_slow": 2.0}
+#: one unit's running-in is faster or slower than the fleet's: form ``running_in_K`` is
+#: averaged over a log-normal time constant around the learned one, with the unit-to-unit
+#: spread ``s`` learned on the training fleet, by 3-point Gauss-Hermite quadrature: name ->
+#: (node in units of ``s``, quadrature weight)
+RUN_IN_NODES = {"run_in_fast": (-math.sqrt(3.0), 1.0 / 6.0), "running_in_K": (0.0, 2.0 / 3.0),
+                "run_in_slow": (math.sqrt(3.0), 1.0 / 6.0)}
 #: the units of the training fleet of ``"clutch_robust"`` (``settings["training_units"]``)
 TRAINING_UNITS = 4
 #: index of the training fleet's root seed under the study seed (never a study unit)
@@ -315,7 +318,7 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
     of ``n_units`` *other* units of the same source, the runs simulated with the root seed
     ``run_seed(seed, 2**31 - 1)`` (never one of the study's units) and run to their end.
     Cached per process (a worker learns once per study and source)."""
-    from wearfilter.estimation import ClutchRobustModel, learn_noise
+    from wearfilter.estimation import ClutchRobustModel, learn_noise, learn_run_in_spread
 
     n_units = check_int("training_units", n_units, 1)
     key = (json.dumps(clean_key(source.key_dict()), sort_keys=True), int(seed), n_units)
@@ -331,6 +334,8 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
             _LEARNED.clear()
         learned = {name: learn_noise(models, temperature_dependent=td, running_in=ri)
                    for name, (td, ri) in ROBUST_FORMS.items()}
+        learned["run_in_spread"] = (learn_run_in_spread(
+            models, learned["running_in_K"].noise)[0] if len(models) > 1 else 0.0)
         learned["projection_sd"] = projection_error_sd(cases, models)
         _LEARNED[key] = learned
     return _LEARNED[key]
@@ -401,17 +406,18 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
         P = preset(case.preset)
         base = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
                                           command=P.command, wear_limit=case.wear_limit)
+        spread = case._cache[("run_in_spread", n_train)] = float(learned["run_in_spread"])
         forms = {}
         for name, (td, ri) in ROBUST_FORMS.items():
             noise = learned[name].noise
-            variants = RUN_IN_FACTORS if name == "running_in_K" else {name: 1.0}
-            for vname, f in variants.items():
-                nz = dataclasses.replace(noise, run_in=noise.run_in * f)
+            variants = RUN_IN_NODES if name == "running_in_K" else {name: (0.0, 1.0)}
+            for vname, (z, w) in variants.items():
+                nz = dataclasses.replace(noise, run_in=noise.run_in * math.exp(z * spread))
                 forms[vname] = (base.with_noise(nz, temperature_dependent=td, running_in=ri),
-                                learned[name])
+                                learned[name], w / len(ROBUST_FORMS))
         case._cache[key] = forms
     probs = []
-    for name, (model, learned) in case._cache[key].items():
+    for name, (model, learned, _) in case._cache[key].items():
         def future(k, belief, rng, model=model):
             return case.future_usage(
                 model, k, belief.mean, rng,
@@ -427,7 +433,9 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
             forecast={"horizon": case.horizon},
             filter_options={"robust_df": float(settings.get("robust_df", 4.0))}
             if filter_kind == "pf" else {}, diagnostics=diag))
-    return ModelSet(tuple(probs), tuple(case._cache[key]), weight_filter="kf")
+        diag["run_in_spread"] = case._cache[("run_in_spread", n_train)]
+    prior = tuple(w for _, _, w in case._cache[key].values())
+    return ModelSet(tuple(probs), tuple(case._cache[key]), prior=prior, weight_filter="kf")
 
 
 register_model("clutch_archard", clutch_problem,
