@@ -399,6 +399,30 @@ class ClutchRobustModel(StateSpaceModel):
         out[:, :, 0] = x[None, :, 0] + np.cumsum(dh, axis=0)
         return out
 
+    # -- conditionally linear view (Rao-Blackwellised particle filter) ----------------------
+    #: wear, bias and thermal growth are linear-Gaussian given K, K_T and K_run
+    rb_linear = (0, 3, 4)
+
+    def rb_predict(self, x: np.ndarray, u: Inputs, rng: RNGLike = None):
+        """``(x_new, Q)`` of :mod:`wearfilter.estimation.rbpf`: the wear's conditional mean
+        advanced by ``g max(K + K_T dT + K_run ph, 0)`` (the multiplicative engagement noise
+        as variance ``(g k)^2 V_m`` of each particle, the Kalman view's form with the
+        particle's own coefficient), the bias's walk as variance, the walk of ``K`` drawn."""
+        x = self._states(x)
+        g = as_generator(rng)
+        out = x.copy()
+        n = x.shape[0]
+        Q = np.zeros((n, 3, 3))
+        if u:
+            dT, ph = self._u_features(u)
+            inc = self._gain(u) * np.maximum(x[:, 1] + x[:, 2] * dT + x[:, 5] * ph, 0.0)
+            out[:, 0] += inc
+            Q[:, 0, 0] = inc * inc * self._vm
+        Q[:, 1, 1] = self.noise.bias_walk ** 2
+        if self.noise.K_walk > 0:
+            out[:, 1] += self.noise.K_walk * g.standard_normal(n)
+        return out, Q
+
     # -- measurement ------------------------------------------------------------------------
     def _h_row(self, u: Inputs) -> np.ndarray:
         tr = float(u.get("reading_temp", np.nan)) if u else np.nan
