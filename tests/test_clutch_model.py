@@ -313,7 +313,7 @@ def test_compiled_propagation_is_the_numpy_evaluation(monkeypatch, K_noise, hot)
     (numba's implementation of the generator's algorithm) and sums in numpy's order, in
     blocks of steps: its paths equal the numpy evaluation bit for bit, and the generator
     ends in the same state.  Hot engagements (500-600 K) also draw the temperature error
-    (the oxidative term is no longer negligible); 3,000 paths over 90 steps make 3 blocks."""
+    (the oxidative term is no longer negligible)."""
     from wearfilter.estimation.wear_paths import fill_standard_normal
 
     m = ClutchWearModel(K_noise=K_noise)
@@ -329,13 +329,45 @@ def test_compiled_propagation_is_the_numpy_evaluation(monkeypatch, K_noise, hot)
     monkeypatch.setattr(cm, "wear_paths", lambda *a: blocks.append(real(*a)))
     a, b = np.random.default_rng(11), np.random.default_rng(11)
     p = m.propagate(x, us, rng=a)
-    assert len(blocks) == 3  # the compiled path ran, in blocks of 2**17 // 3000 = 43 steps
+    assert len(blocks) == 1  # the compiled path ran (one call for all steps)
     np.testing.assert_array_equal(p[:, :, 0], _numpy_propagate(m, x, us, b))
     assert a.random() == b.random()
     if K_noise == 0:
         np.testing.assert_array_equal(p[:, :, 1], np.broadcast_to(x[:, 1], (T, n)))
     z = fill_standard_normal(np.random.default_rng(5), np.empty((7, 13)))
     np.testing.assert_array_equal(z, np.random.default_rng(5).standard_normal((7, 13)))
+
+
+@pytest.mark.parametrize("hot", [False, True])
+def test_compiled_propagation_with_another_bit_generator(hot):
+    """A generator on another bit generator (MT19937: not drawn inline, numba's
+    implementation) gives the numpy evaluation too, bit for bit, and the same end state."""
+    m = ClutchWearModel()
+    g0 = np.random.default_rng(4)
+    n, T = 500, 30
+    x = np.column_stack([np.zeros(n), g0.lognormal(np.log(2e-4), 0.2, n)])
+    us = [dict(U, temperature=float(t))
+          for t in g0.uniform(500.0, 600.0, T) if hot] or [U] * T
+    a = np.random.Generator(np.random.MT19937(8))
+    b = np.random.Generator(np.random.MT19937(8))
+    np.testing.assert_array_equal(m.propagate(x, us, rng=a)[:, :, 0],
+                                  _numpy_propagate(m, x, us, b))
+    assert a.random() == b.random()
+
+
+def test_oxidation_check_is_the_median_rule():
+    """The shortcut of the negligible-oxidation check (the median of K lies between its
+    minimum and maximum) decides as the median rule itself, near the boundary as well."""
+    m = ClutchWearModel()
+    ox = m._coef.mechanisms[1]
+    cond = WearConditions([1e4], [10.0], [18.6], [520.0], 8, 0.01)
+    k_ox = float(ox.value(520.0 + 3.0 * m._temp_sd, 18.6))
+    g = np.random.default_rng(2)
+    for centre in (0.5, 0.99, 1.0, 1.01, 2.0):  # median of K around k_ox / 1e-4
+        K = centre * k_ox / 1e-4 * g.uniform(0.5, 1.5, 301)
+        want = bool(k_ox < 1e-4 * max(float(np.median(K)), 1e-300))
+        assert m._oxidation_negligible(cond, K) is want
+    assert m._oxidation_negligible(cond, np.array([np.nan, 1.0])) is False
 
 
 def test_propagation_with_another_scatter_law_takes_the_numpy_path():

@@ -198,6 +198,29 @@ def test_table_rows_are_the_records_of_the_table():
         future_inputs(None, table.iloc[:0], 10)
 
 
+def test_step_inputs_are_the_rows_of_the_usage():
+    """The steps handed to a block propagation are the usage's mappings (cyclic beyond a
+    table) and, for a table, the same values as columns (None for a missing or
+    non-numeric column, or a usage that is not a table)."""
+    from wearfilter.prognostics.forecast import _StepInputs
+
+    table = pd.DataFrame({"load": np.arange(5.0) / 3.0, "n": np.arange(5),
+                          "tag": list("abcde")})
+    rows = future_inputs(None, table, 10)
+    for k0, b in ((0, 5), (1, 3), (3, 6), (7, 2)):  # within the table and wrapping round
+        steps = _StepInputs(rows, k0, b)
+        assert len(steps) == b and list(steps) == [rows(k0 + i) for i in range(b)]
+        assert steps[-1] == rows(k0 + b - 1)
+        assert steps[1:3] == [rows(k0 + i) for i in range(1, min(b, 3))]
+        want = np.array([[rows(k0 + i)[c] for c in ("n", "load")] for i in range(b)], float)
+        np.testing.assert_array_equal(steps.as_array(("n", "load")), want)
+        assert steps.as_array(("load", "tag")) is None
+        assert steps.as_array(("load", "speed")) is None
+    with pytest.raises(IndexError):
+        _StepInputs(rows, 0, 3)[3]
+    assert _StepInputs(lambda k: {"load": 1.0}, 0, 2).as_array(("load",)) is None
+
+
 def test_blocks_respect_the_memory_cap():
     """No call propagates more than 2**22 numbers (steps x paths x states), however many
     paths go into one chunk."""

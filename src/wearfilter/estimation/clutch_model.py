@@ -35,14 +35,15 @@ from wearfilter.estimation.clutch_parts import (
     wear_conditions,
 )
 from wearfilter.estimation.ssm import Inputs, StateSpaceModel
-from wearfilter.estimation.wear_paths import fill_standard_normal, normal_form, wear_paths
+from wearfilter.estimation.wear_paths import (
+    normal_form,
+    restore_source,
+    scatter_source,
+    wear_paths,
+)
 from wearfilter.util import RNGLike, as_generator, check_int, check_nonnegative, check_positive
 
 __all__ = ["ClutchWearModel", "WEAR_INPUTS"]
-
-#: Random draws per block of the compiled forecast (2**17 floats, 1 MB: stays in cache).
-_BLOCK_DRAWS = 1 << 17
-
 
 class ClutchWearModel(ClutchKalmanView, StateSpaceModel):
     """State-space model of clutch plate wear driven by the Monte Carlo Archard process.
@@ -365,32 +366,31 @@ class ClutchWearModel(ClutchKalmanView, StateSpaceModel):
         eps = {k: self._eng[k].sample((cond.n, n), g) for k in names[:-1]}
         gain, kox = self._gain_kox(cond, eps)
         kox = np.empty((0, 0)) if kox is None else np.ascontiguousarray(kox, dtype=float)
-        K2 = np.atleast_2d(K)
         kcol = np.ascontiguousarray(kcol, dtype=float)
-        wear0, cum = np.ascontiguousarray(wear0, dtype=float), np.zeros(n)
-        rows = max(1, _BLOCK_DRAWS // max(n, 1))  # blocks of steps that stay in cache
-        buf = np.empty((min(rows, cond.n), n))
-        for r0 in range(0, cond.n, rows):  # loop over blocks of steps
-            r1 = min(r0 + rows, cond.n)
-            s = fill_standard_normal(g, buf[: r1 - r0])  # s = loc + scale z ...
-            if law[0] == "lognorm":  # ... or loc + scale exp(shape z), as UncertainParameter
-                s *= law[1]
-                np.exp(s, out=s)
-            s *= law[3]
-            s += law[2]
-            wear_paths(K2[r0:r1] if K2.shape[0] > 1 else K2, gain[r0:r1],
-                       kox[r0:r1] if kox.size else kox, s, wear0, cum, kcol, out[r0:r1])
+        wear0 = np.ascontiguousarray(wear0, dtype=float)
+        src = scatter_source(g)  # a PCG64 generator's stream is drawn inline
+        wear_paths(src, law[0] == "lognorm", law[1], law[2], law[3], np.atleast_2d(K), gain,
+                   kox, wear0, np.zeros(n), kcol, out)
+        restore_source(g, src)
         return True
 
     def _oxidation_negligible(self, cond, K) -> bool:
+        """True when the oxidative coefficient at the hottest engagement plus three
+        temperature-error sd is below 1e-4 of the median of ``K``."""
         if len(self._coef.mechanisms) == 1:
             return True
         ox = self._coef.mechanisms[1]
         sd = self._temp_sd
         t_hot = float(np.max(cond.temperature)) + 3.0 * sd
         v_min = float(np.min(cond.sliding_speed))
+        k_ox = float(ox.value(t_hot, max(v_min, 1e-3)))
+        if K.size:  # the median of K lies within [min, max]: decide from these if they do
+            if k_ox < 1e-4 * max(float(K.min()), 1e-300):
+                return True
+            if k_ox >= 1e-4 * max(float(K.max()), 1e-300):
+                return False
         k_ref = float(np.median(K)) if K.size else 0.0
-        return bool(ox.value(t_hot, max(v_min, 1e-3)) < 1e-4 * max(k_ref, 1e-300))
+        return bool(k_ox < 1e-4 * max(k_ref, 1e-300))
 
     def transition(self, x: np.ndarray, u: Inputs = None, *, rng: RNGLike = None,
                    eps: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
@@ -416,7 +416,7 @@ class ClutchWearModel(ClutchKalmanView, StateSpaceModel):
         evaluation, bit for bit.
         """
         x = self._states(x)
-        us = list(inputs)
+        us = inputs if hasattr(inputs, "as_array") else list(inputs)  # (forecast steps)
         g = as_generator(rng)
         if self.K_noise > 0:
             # random-walk coefficient: K before engagement t is K_0 + K_noise * (sum of t

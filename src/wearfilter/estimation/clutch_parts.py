@@ -122,13 +122,19 @@ def relative_variance(engagement: dict) -> float:
 def wear_conditions(us: Sequence[Inputs], params):
     """The :class:`~wearfilter.wear.WearConditions` of engagements with inputs ``us``.
 
-    Raises a ``KeyError`` naming missing :data:`WEAR_INPUTS` keys and a ``ValueError`` for a
-    negative or non-finite value (or a temperature <= 0).
+    ``us`` is a sequence of mappings; one with an ``as_array(names)`` method (the steps of
+    a forecast, :func:`wearfilter.prognostics.forecast_rul`) may give the (T, 4) values of
+    :data:`WEAR_INPUTS` directly (None: read the mappings).  Raises a ``KeyError`` naming
+    missing :data:`WEAR_INPUTS` keys and a ``ValueError`` for a negative or non-finite value
+    (or a temperature <= 0).
     """
     from wearfilter.wear import WearConditions
 
+    as_array = getattr(us, "as_array", None)  # steps that give their inputs as columns
+    a = None if as_array is None else as_array(tuple(WEAR_INPUTS))
     try:
-        a = np.array([[u[k] for k in WEAR_INPUTS] for u in us], dtype=float)
+        if a is None:
+            a = np.array([[u[k] for k in WEAR_INPUTS] for u in us], dtype=float)
     except KeyError as exc:
         raise KeyError(
             f"clutch wear inputs need the keys {list(WEAR_INPUTS)}; missing {exc}"

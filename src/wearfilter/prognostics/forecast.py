@@ -33,6 +33,8 @@ The recommended import is::
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from wearfilter.estimation import GaussianBelief, ParticleBelief
@@ -40,6 +42,7 @@ from wearfilter.prognostics.rul import RULDistribution
 from wearfilter.prognostics.usage import (
     RemainingTime,
     UsageScenarios,
+    _TableRows,
     future_inputs,
     remaining_time,
 )
@@ -220,7 +223,7 @@ class _Run:
         k0, b = 0, max(1, min(self.block, _BLOCK_ENTRIES // max(x.size, 1)))
         while k0 < self.H and alive.size:
             b = min(b, self.H - k0)
-            xs = _propagate(self.model, x, [inputs(k0 + i) for i in range(b)], self.g)
+            xs = _propagate(self.model, x, _StepInputs(inputs, k0, b), self.g)
             lvl = xs[:, :, self.i]  # (b, n_alive) threshold state after each step
             hit = np.fmax.reduce(lvl, axis=0) >= self.thr  # crossed in the block (NaN-safe)
             j = np.flatnonzero(hit)
@@ -261,6 +264,43 @@ class _Run:
         hi = max(lo, min(done, _BLOCK_ENTRIES // max(entries, 1)))
         med = float(np.median(rest))
         return int(min(hi, max(lo, np.ceil(med)))) if np.isfinite(med) else hi
+
+
+class _StepInputs(Sequence):
+    """The input mappings of the future steps ``k0 .. k0 + b - 1`` (a sequence, built on
+    access), and :meth:`as_array` for models that read the inputs as columns."""
+
+    def __init__(self, inputs, k0: int, b: int) -> None:
+        self.inputs, self.k0, self.b = inputs, k0, b
+
+    def __len__(self) -> int:
+        return self.b
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(self.b))]
+        if not -self.b <= i < self.b:
+            raise IndexError(f"step {i} out of range for {self.b} steps")
+        return self.inputs(self.k0 + (i % self.b))
+
+    def as_array(self, names) -> np.ndarray | None:
+        """(b, len(names)) float array of the named inputs of the steps, or None when the
+        usage is not a table with these numeric columns (then read the mappings)."""
+        tab = self.inputs
+        if not isinstance(tab, _TableRows) or not set(names) <= set(tab.names):
+            return None
+        k0, b, n = self.k0, self.b, tab.n
+        cols = [tab.columns[tab.names.index(c)] for c in names]
+        if k0 % n + b <= n:
+            i0 = k0 % n
+            vals = [c[i0:i0 + b] for c in cols]
+        else:  # the table repeats cyclically
+            idx = [(self.k0 + i) % n for i in range(b)]
+            vals = [[c[i] for i in idx] for c in cols]
+        try:
+            return np.array(vals, dtype=float).T
+        except (TypeError, ValueError):
+            return None
 
 
 class _PathStore:
