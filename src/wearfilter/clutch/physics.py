@@ -84,8 +84,9 @@ N_COMMAND = 10
 # valve functions (branches over the spool position) are compiled once and called: this
 # keeps the kernel's first compilation short.  Called from Python (the reference solver),
 # they compile on first use in each process (no cache: the kernel's cache holds its copy).
+# The called ones use the kernel's error model (numpy: no zero-division checks).
 _JIT = dict(cache=False, nogil=True, fastmath=False, inline="always")
-_JIT_CALLED = dict(cache=False, nogil=True, fastmath=False)
+_JIT_CALLED = dict(cache=False, nogil=True, fastmath=False, error_model="numpy")
 
 
 # ------------------------------------------------------------------------------ hydraulics --
