@@ -383,6 +383,29 @@ def test_propagation_with_another_scatter_law_takes_the_numpy_path():
                                   _numpy_propagate(m, x, [U] * 20, np.random.default_rng(1)))
 
 
+def test_monotone_wear_search_gives_the_same_forecast(monkeypatch):
+    """The wear of the clutch model never decreases (log-normal scatter), so the forecast
+    looks for crossings only in blocks that end above the limit: the same RUL of every
+    path as the full search (the flag off), from the same seed.  A normal scatter law
+    (negative factors possible) is not monotone."""
+    m = ClutchWearModel()
+    assert m.monotone_threshold_state
+    b = GaussianBelief([1e-3, 2e-4], np.diag([1e-10, 1e-10]), ("wear", "K"))
+    us = pd.DataFrame([U] * 500)
+    fast = forecast_rul(b, m, us, n_samples=300, horizon=3000, rng=5)
+    monkeypatch.setattr(ClutchWearModel, "monotone_threshold_state", False)
+    full = forecast_rul(b, m, us, n_samples=300, horizon=3000, rng=5)
+    np.testing.assert_array_equal(fast.samples, full.samples)
+    np.testing.assert_array_equal(fast.censored, full.censored)
+    monkeypatch.undo()
+    from wearfilter.wear import UncertainParameter
+
+    params = default_wear_parameters().replace(
+        UncertainParameter("scatter", stats.norm(1.0, 0.1), "-", "engagement", "scatter"))
+    assert not ClutchWearModel(wear_model=MonteCarloArchard(parameters=params)
+                               ).monotone_threshold_state
+
+
 def test_prior_monte_carlo_takes_an_explicit_seed():
     """The K prior is a 40,000-draw Monte Carlo: the default seed is PRIOR_SEED (so models
     built alike agree), another seed moves it by Monte Carlo error only: the mean by about

@@ -442,6 +442,16 @@ class ClutchWearModel(ClutchKalmanView, StateSpaceModel):
             out[-1, :, 1] = K_after
         return out
 
+    @property
+    def monotone_threshold_state(self) -> bool:
+        """True when the wear never decreases along a forecast path: every increment
+        ``(K + K_ox) g s`` is >= 0 (``K`` is clipped at 0, the sensor-error factors at 0)
+        when the engagement scatter ``s`` cannot be negative (its law's support starts at
+        0 or above); :func:`~wearfilter.prognostics.forecast_rul` then finds crossings from
+        the end of each block."""
+        scatter = self._eng.get("scatter")
+        return scatter is None or bool(scatter.dist.support()[0] >= 0.0)
+
     # -- measurement (delegated to the readings) ---------------------------------------------
     @property
     def contact_curve(self):

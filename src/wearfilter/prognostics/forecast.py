@@ -162,7 +162,10 @@ def forecast_rul(
     Notes
     -----
     The RUL of a path is the first step ``k`` (1-based) at which the threshold state is
-    ``>= threshold``, 0 if it is there already.  The law of the result does not depend on
+    ``>= threshold``, 0 if it is there already.  A model whose threshold state never
+    decreases along a path may say so with ``monotone_threshold_state = True``: a block is
+    then searched for crossings only where a path ends it above the threshold (the same
+    result, found faster).  The law of the result does not depend on
     ``block`` or ``chunk`` for a Markov process model (one whose next state depends only on
     the current state, the step's inputs and fresh random draws); they only change which
     random numbers go to which path.
@@ -215,6 +218,7 @@ class _Run:
         self.interpolate, self.g, self.block, self.paths = interpolate, g, block, paths
         self.crossed = x0[:, i_thr] >= thr
         self.rul = np.where(self.crossed, 0.0, float(H))
+        self.monotone = bool(getattr(model, "monotone_threshold_state", False))
 
     def crossings(self, part: np.ndarray, inputs) -> None:
         """Propagate the paths ``part`` in blocks until each has crossed (or the horizon)."""
@@ -225,7 +229,10 @@ class _Run:
             b = min(b, self.H - k0)
             xs = _propagate(self.model, x, _StepInputs(inputs, k0, b), self.g)
             lvl = xs[:, :, self.i]  # (b, n_alive) threshold state after each step
-            hit = np.fmax.reduce(lvl, axis=0) >= self.thr  # crossed in the block (NaN-safe)
+            if self.monotone:  # nondecreasing paths: crossed in the block iff at its end
+                hit = lvl[-1] >= self.thr
+            else:
+                hit = np.fmax.reduce(lvl, axis=0) >= self.thr  # crossed (NaN-safe)
             j = np.flatnonzero(hit)
             first = (lvl[:, j] >= self.thr).argmax(axis=0)  # index of the crossing step
             if self.paths.k:
