@@ -68,11 +68,11 @@ def main() -> None:
     lo, hi = d.interval(0.9)
     print(f"{'DXS on Monte Carlo mean wear':36s} {t * 1e3:9.1f} {d.median:8.0f} "
           f"{f'[{lo:.0f}, {hi:.0f}]':>16s}")
-    t_all, t_prop = _time_in_propagate(model, lambda: forecast_rul(
+    t_all, t_prop, t_cpu = _time_in_propagate(model, lambda: forecast_rul(
         belief, model, fut, n_samples=2000, horizon=4000, rng=1))
     print(f"target < 20 ms for 2,000 samples: {'met' if t_all < 0.02 else 'NOT met'}: fastest "
           f"of 5 runs {t_all * 1e3:.1f} ms, {t_prop * 1e3:.1f} ms of them in "
-          f"{type(model).__name__}.propagate")
+          f"{type(model).__name__}.propagate ({t_cpu * 1e3:.1f} ms of process CPU time)")
     try:
         from wearfilter.interop import progpy as wp
     except ImportError as exc:
@@ -101,7 +101,9 @@ def _fastest(fn, repeat=5, warm=True):
 
 
 def _time_in_propagate(model, fn, repeat=5):
-    """(wall time, time inside ``model.propagate``) [s] of the fastest of ``repeat`` calls."""
+    """(wall time, time inside ``model.propagate``, process CPU time) [s] of the fastest of
+    ``repeat`` calls (the CPU time is the least one: other load on the machine delays the
+    wall time of a call more than its CPU time)."""
     spent = [0.0]
     prop = model.propagate
 
@@ -112,16 +114,17 @@ def _time_in_propagate(model, fn, repeat=5):
         return out
 
     model.propagate = timed  # instance attribute: forecast_rul calls this one
-    best = (np.inf, np.inf)
+    best, cpu = (np.inf, np.inf), np.inf
     try:
         for _ in range(repeat):
             spent[0] = 0.0
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             fn()
+            cpu = min(cpu, time.process_time() - c0)
             best = min(best, (time.perf_counter() - t0, spent[0]))
     finally:
         del model.propagate
-    return best
+    return best[0], best[1], cpu
 
 
 def light_models(wp, n=2000) -> None:

@@ -15,6 +15,11 @@ draws and its cumulative sum run here, compiled:
   path in one pass over the steps, drawing the engagement scatter ``s`` (normal or
   log-normal) as it goes (the draws, the increments and the running sum of
   ``numpy.cumsum`` along the steps, bit for bit, without any (T, n) array);
+* :func:`scatter_source` / :func:`restore_source` -- what :func:`wear_paths` draws from: a
+  PCG64 generator's state, whose stream (numpy's PCG64 step and standard normal ziggurat,
+  inlined with the state in registers) is drawn about a third faster than through the
+  generator, and the generator advanced to the state reached; any other bit generator is
+  drawn through numba's implementation;
 * :func:`normal_form` -- ``(kind, shape, loc, scale)`` of a frozen normal or log-normal
   ``scipy.stats`` law, the form in which :class:`wearfilter.wear.UncertainParameter`
   draws them (``loc + scale z`` or ``loc + scale exp(shape z)``).
