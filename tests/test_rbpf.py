@@ -114,3 +114,19 @@ def test_rbpf_refuses_a_model_without_the_linear_split():
     m, _, _ = _unit(T=5)
     with pytest.raises(ValueError, match="n_particles = 0"):
         RaoBlackwellParticleFilter(m, 0)
+
+
+def test_study_particle_filter_rao_blackwellises_a_conditionally_linear_model():
+    from wearfilter.estimation import ParticleFilter, RaoBlackwellParticleFilter
+    from wearfilter.evaluation import METHODS, FilterProblem
+    from wearfilter.evaluation.methods import _make_filter
+
+    m, us, ys = _unit(T=5)
+    prob = FilterProblem(model=m, measurements=ys, inputs=us, future=None,
+                         filter_options={"robust_df": 4.0})
+    st = {**METHODS["pf"].defaults}
+    f = _make_filter("pf", prob, st, np.random.default_rng(0))
+    assert isinstance(f, RaoBlackwellParticleFilter) and f.robust_df == 4.0
+    assert f.n_particles == st["n_particles"] and f.shrinkage == st["shrinkage"]
+    f = _make_filter("pf", prob, {**st, "rao_blackwell": False}, np.random.default_rng(0))
+    assert type(f) is ParticleFilter

@@ -93,8 +93,14 @@ def _make_filter(kind: str, prob: FilterProblem, settings: Mapping, rng):
         opts = {**prob.filter_options, **settings.get("filter_options", {})}
         if "shrinkage" in settings:
             opts["shrinkage"] = settings["shrinkage"]
-        return ParticleFilter(prob.model, n_particles=int(settings["n_particles"]), rng=rng,
-                              **opts)
+        n = int(settings["n_particles"])
+        if settings.get("rao_blackwell", True) and hasattr(prob.model, "rb_linear"):
+            # a conditionally linear model: its linear states in closed form per particle
+            from wearfilter.estimation import RaoBlackwellParticleFilter
+
+            opts.pop("roughening_k", None)
+            return RaoBlackwellParticleFilter(prob.model, n_particles=n, rng=rng, **opts)
+        return ParticleFilter(prob.model, n_particles=n, rng=rng, **opts)
     return {"kf": KalmanFilter, "ekf": ExtendedKalmanFilter,
             "ukf": UnscentedKalmanFilter}[kind](prob.model)
 
@@ -285,7 +291,8 @@ register_method("dxs_stroke", method_dxs_stroke, {"a": 0.02, "n_samples": 1000},
 for _kind, _desc in (("kf", "Kalman filter"), ("ekf", "extended Kalman filter"),
                      ("ukf", "unscented Kalman filter"), ("pf", "particle filter")):
     register_method(_kind, filter_method(_kind),
-                    {"n_samples": 1000, **({"n_particles": 2000, "shrinkage": 0.995}
+                    {"n_samples": 1000, **({"n_particles": 2000, "shrinkage": 0.995,
+                                            "rao_blackwell": True}
                                            if _kind == "pf" else {})},
                     f"{_desc} + forecast")
 register_method("baseline", method_baseline, {"n_samples": 2000},
