@@ -196,6 +196,35 @@ def test_downdated_leave_one_out_priors_equal_refits():
             assert s2[j] == pytest.approx(ref.noise_std**2, rel=1e-12)
 
 
+def test_large_fleet_downdated_priors_equal_direct_sums(monkeypatch):
+    """In a large fleet, leave-one-out priors subtract the unit from cached totals; they
+    equal the direct sums over the other units (and a unit with an infinite value residual
+    is handled)."""
+    from wearfilter.fleet import priors as P
+
+    rng = np.random.default_rng(34)
+    data = _linear_fleet(rng, 40, n_range=(3, 9))
+    for cov in ("sample", "moments"):
+        fits = P.fleet_fits(P._stack(data), covariance=cov)
+        monkeypatch.setattr(P, "_DOWNDATE_UNITS", 10**9)  # direct sums
+        ref = [fits.prior([j]) for j in range(0, 40, 7)] + [fits.prior([1, 5, 9])]
+        monkeypatch.setattr(P, "_DOWNDATE_UNITS", 2)  # downdating
+        got = [fits.prior([j]) for j in range(0, 40, 7)] + [fits.prior([1, 5, 9])]
+        for a, b in zip(got, ref):
+            assert a.n_units == b.n_units
+            assert_allclose(a.mean, b.mean, rtol=1e-12, atol=1e-14)
+            assert_allclose(a.cov, b.cov, rtol=1e-10, atol=1e-14)
+            assert a.noise_std == pytest.approx(b.noise_std, rel=1e-12)
+            assert a.measurement_std == pytest.approx(b.measurement_std, rel=1e-12)
+    ry2 = fits.ry2.copy()
+    ry2[3] = np.inf
+    bad = dataclasses.replace(fits, ry2=ry2)
+    monkeypatch.setattr(P, "_DOWNDATE_UNITS", 2)
+    a = bad.prior([3])
+    monkeypatch.setattr(P, "_DOWNDATE_UNITS", 10**9)
+    assert a.measurement_std == pytest.approx(bad.prior([3]).measurement_std, rel=1e-12)
+
+
 def test_path_logliks_equal_the_dense_gaussian():
     from wearfilter.fleet.stack import path_logliks, stack_arrays
 

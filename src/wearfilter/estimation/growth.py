@@ -17,13 +17,14 @@ The recommended import is::
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from wearfilter.estimation.beliefs import GaussianBelief
 from wearfilter.estimation.linear import LinearGaussianModel
-from wearfilter.estimation.ssm import Inputs, StateSpaceModel, input_dt
-from wearfilter.util import check_finite, check_nonnegative, check_positive
+from wearfilter.estimation.ssm import Inputs, StateSpaceModel, _noise_factor, input_dt
+from wearfilter.util import RNGLike, as_generator, check_finite, check_nonnegative, check_positive
 
 __all__ = ["LinearDriftModel", "ExponentialGrowthModel", "PowerLawGrowthModel"]
 
@@ -137,6 +138,66 @@ class LinearDriftModel(LinearGaussianModel):
                 [qr * dt**2 / 2.0, qr * dt],
             ]
         )
+
+    def propagate(
+        self, x: np.ndarray, inputs: Sequence[Inputs], *, rng: RNGLike = None
+    ) -> np.ndarray:
+        """Propagate a cloud through ``T`` steps at once: (n, 2) -> (T, n, 2).
+
+        Closed form of the loop of :meth:`transition` (the same law): the noise of every
+        step is drawn in one call; the rate is ``r_0`` plus the running sum of its noise and
+        the level ``z_0`` plus the running sum of :math:`r_t \\Delta t_t + w^z_t`.  With a
+        random-walk rate, :math:`w_t = L(\\Delta t_t)\\,\\varepsilon_t` (:math:`L L^T = Q`,
+        the factor ``transition`` uses, and the same standard normal variates in the same
+        order as ``T`` calls of ``transition``: equal to the step loop up to rounding).  With
+        a static rate only the level noise :math:`\\sigma_\\ell \\sqrt{\\Delta t}\\,
+        \\varepsilon_t` is drawn (one variate per path and step), and none without level
+        noise (the paths are then straight lines).  A subclass that overrides the transition
+        (or ``F``/``Q``) gets the step loop.
+        """
+        cls = type(self)
+        if any(getattr(cls, k) is not getattr(LinearDriftModel, k)
+               for k in ("transition", "transition_mean", "process_cov", "F", "Q")):
+            return super().propagate(x, inputs, rng=rng)
+        return _drift_paths(self, self._states(x), inputs, as_generator(rng))
+
+
+def _drift_paths(model: LinearDriftModel, x: np.ndarray, inputs: Sequence[Inputs],
+                 g: np.random.Generator) -> np.ndarray:
+    """States (T, n, 2) after each of the steps ``inputs`` of the drift model (see
+    :meth:`LinearDriftModel.propagate`)."""
+    T, n = len(inputs), x.shape[0]
+    out = np.empty((T, n, 2))
+    if T == 0:
+        return out
+    dts = [input_dt(u) for u in inputs]
+    first = dts[0]
+    same = all(d == first for d in dts)  # one step length (a forecast's)
+    dt = np.full((T, 1), first) if same else np.asarray(dts, dtype=float)[:, None]
+    out[:, :, 1] = x[:, 1]
+    inc = out[:, :, 0]
+    if model.rate_noise > 0.0:  # correlated (level, rate) noise: the factor of Q
+        eps = g.standard_normal((T, n, 2))
+        if same:
+            w = eps @ _noise_factor(model.Q(inputs[0]), 2).T
+        else:
+            uniq, inv = np.unique(dt[:, 0], return_inverse=True)
+            Ls = np.stack([_noise_factor(model.Q({"dt": float(d)}), 2) for d in uniq])
+            w = np.matmul(eps, np.swapaxes(Ls, 1, 2)[inv])  # (T, n, 2): L_t eps_t
+        rate = out[:, :, 1]
+        np.cumsum(w[:, :, 1], axis=0, out=rate)
+        rate += x[:, 1]  # rate after step t
+        inc[0] = x[:, 1]  # rate during step t: before its noise
+        inc[1:] = rate[:-1]
+        inc *= dt
+        inc += w[:, :, 0]
+    else:  # static rate: level noise only (none at all without level noise)
+        inc[:] = dt * x[:, 1]
+        if model.level_noise > 0.0:
+            inc += model.level_noise * np.sqrt(dt) * g.standard_normal((T, n))
+    inc[0] += x[:, 0]
+    np.cumsum(inc, axis=0, out=inc)  # level after step t
+    return out
 
 
 # --------------------------------------------------------------------------------------------

@@ -17,6 +17,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -252,6 +253,15 @@ def _moments(k, c1, c2, rss, dof, inv, covariance: str, s2_fixed: float | None):
     return m, 0.5 * (S + np.swapaxes(S, -1, -2)), s2
 
 
+#: In fleets of at least ``_DOWNDATE_UNITS`` units, a prior that leaves out at most
+#: ``_DOWNDATE_MAX`` of them subtracts their terms from the cached fleet sums (O(1) per
+#: leave-one-out prior instead of O(units)); smaller fleets, and priors that leave out more,
+#: sum the kept units directly (no cancellation, and the small real data sets' numbers are
+#: those of the direct sums).
+_DOWNDATE_UNITS = 512
+_DOWNDATE_MAX = 64
+
+
 @dataclass(frozen=True, eq=False)
 class FleetFits:
     """Per-unit least-squares fits of a fleet under one transform (O(readings) to build).
@@ -284,6 +294,21 @@ class FleetFits:
                 int((self.n[keep] - 2).sum()), self.inv[keep].sum(0),
                 float(self.ry2[keep].sum()))
 
+    @cached_property
+    def _totals(self):
+        """The fleet sums of every unit (computed once)."""
+        return self._sums(np.ones(len(self.labels), dtype=bool))
+
+    def _downdated(self, drop: np.ndarray):
+        """The fleet sums without the units ``drop`` (unique indices): the totals minus
+        their terms, O(len(drop))."""
+        k, c1, c2, rss, dof, inv, ry2 = self._totals
+        c = self.coef[drop] - self.center
+        ry2_kept = (ry2 - float(self.ry2[drop].sum()) if np.isfinite(ry2)
+                    else float(np.delete(self.ry2, drop).sum()))  # (no inf - inf)
+        return (k - drop.size, c1 - c.sum(0), c2 - c.T @ c, rss - float(self.rss[drop].sum()),
+                dof - int((self.n[drop] - 2).sum()), inv - self.inv[drop].sum(0), ry2_kept)
+
     def _s2_fixed(self) -> float | None:
         return None if self.noise_std is None else self.noise_std**2
 
@@ -291,7 +316,10 @@ class FleetFits:
         """The prior fitted from every unit except the indices in ``exclude``."""
         keep = np.ones(len(self.labels), dtype=bool)
         keep[np.asarray(exclude, dtype=int)] = False
-        k, c1, c2, rss, dof, inv, ry2 = self._sums(keep)
+        drop = np.flatnonzero(~keep)
+        down = (len(self.labels) >= _DOWNDATE_UNITS and drop.size <= _DOWNDATE_MAX
+                and not unit_params)  # leave one out of a large fleet: downdate the totals
+        k, c1, c2, rss, dof, inv, ry2 = self._downdated(drop) if down else self._sums(keep)
         if k < 2:
             raise ValueError(f"a fleet prior needs at least 2 units: {k} left")
         if self.noise_std is None and dof == 0:

@@ -169,6 +169,17 @@ class TransformedDriftModel(StateSpaceModel):
         """The step ``u["dt"]`` [T] (default 1)."""
         return input_dt(u)
 
+    def propagate(self, x: np.ndarray, inputs, *, rng=None) -> np.ndarray:
+        """(n, 2) -> (T, n, 2): the drift dynamics' closed-form multi-step propagation
+        (:meth:`~wearfilter.estimation.LinearDriftModel.propagate`, the same draws as the
+        step loop of :meth:`transition`); a subclass overriding the transition gets the
+        loop."""
+        cls = type(self)
+        if any(getattr(cls, k) is not getattr(TransformedDriftModel, k)
+               for k in ("transition", "transition_mean", "process_cov")):
+            return super().propagate(x, inputs, rng=rng)
+        return self._dyn.propagate(self._states(x), inputs, rng=rng)
+
 
 def fleet_model(
     prior: FleetPrior,
