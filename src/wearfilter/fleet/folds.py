@@ -306,13 +306,13 @@ class FoldPlan:
         pos = np.where(hit, np.arange(s.y.size), s.y.size)
         first = np.minimum.reduceat(pos, s.starts[:-1]) if s.y.size else pos
         failed = first < s.starts[1:]
-        for u in np.flatnonzero(failed):  # interpolated failure on the model's time axis
-            k = first[u]
-            if k == s.starts[u]:
-                life[u] = tau[k]
-            else:
-                y0, y1 = s.y[k - 1], s.y[k]
-                life[u] = tau[k - 1] + (thr - y0) / (y1 - y0) * (tau[k] - tau[k - 1])
+        uf = np.flatnonzero(failed)
+        k = first[uf]  # first reading at or above the threshold
+        kp = np.maximum(k - 1, 0)
+        y0, y1 = s.y[kp], s.y[k]
+        with np.errstate(divide="ignore", invalid="ignore"):  # interpolated failure time
+            cut = tau[kp] + (thr - y0) / (y1 - y0) * (tau[k] - tau[kp])
+        life[uf] = np.where(k == s.starts[uf], tau[k], cut)  # on the model's time axis
         coef = g.fits.coef
         mem = g.fit_index[g.members]
         prior = g.fits.prior(exclude=mem[mem >= 0])  # kernel width without the group

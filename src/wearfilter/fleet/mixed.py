@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.optimize
@@ -113,6 +114,18 @@ class SimilarityLibrary:
     life: np.ndarray
     sigma: float
 
+    @cached_property
+    def _terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per path, computed once: slope ``b``, ``A = life + a / b`` and ``B = 1 / b``
+        (``A = inf``, ``B = 0`` for a path that does not rise), so that the RUL matched at
+        ``now`` is ``A - B zm + (tm - now)``."""
+        a, b = self.coef[:, 0], self.coef[:, 1]
+        ok = b > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            B = np.where(ok, 1.0 / b, 0.0)
+            A = np.where(ok, self.life + a * B, np.inf)
+        return np.ascontiguousarray(b), A, B
+
 
 def similarity_rul(lib: SimilarityLibrary, t: np.ndarray, z: np.ndarray, *,
                    exclude: int | None = None, horizon: float, n_samples: int | None = None,
@@ -134,32 +147,46 @@ def similarity_rul(lib: SimilarityLibrary, t: np.ndarray, z: np.ndarray, *,
         weight (``rng``), giving an equal-weight sample (a large fleet's mixture).
     rng : numpy.random.Generator, int or None
         Random source of that draw.
+
+    Notes
+    -----
+    O(library) vectorised work per forecast on per-path terms computed once per library
+    (a few array operations over the paths, no copies of the library).
     """
     H = check_positive("horizon", horizon)
     t, z = np.asarray(t, float), np.asarray(z, float)
-    keep = np.ones(lib.life.size, dtype=bool)
-    if exclude is not None and exclude >= 0:
-        keep[exclude] = False
-    a, b = lib.coef[keep, 0], lib.coef[keep, 1]
-    life = lib.life[keep]
+    b, A, B = lib._terms
     tm, zm = t.mean(), z.mean()
     stt, stz = np.sum((t - tm) ** 2), np.sum((t - tm) * (z - zm))
     szz = np.sum((z - zm) ** 2)
-    D = np.maximum(szz - 2.0 * b * stz + b * b * stt, 0.0)  # RSS after the best shift
     nu = max(t.size - 2, 1)
-    logw = -0.5 * D / (nu * lib.sigma**2)
-    ok = b > 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        pos = np.where(ok, (zm - a) / b - tm + t[-1], -np.inf)  # matched "now" on path j
-    rul = np.where(ok, life - pos, np.inf)
-    rul = np.where(np.isnan(rul), np.inf, np.maximum(rul, 0.0))
-    w = np.exp(logw - logw.max())
-    live = w > 1e-12
-    rul, w = rul[live], w[live]
+    logw = b * stt  # D = szz - 2 b stz + b^2 stt, the RSS after the best shift
+    logw -= 2.0 * stz
+    logw *= b
+    logw += szz
+    np.maximum(logw, 0.0, out=logw)
+    logw *= -0.5 / (nu * lib.sigma**2)
+    if exclude is not None and exclude >= 0:
+        logw[exclude] = -np.inf  # the unit itself
+    w = np.exp(logw - logw.max(), out=logw)
+    live = np.flatnonzero(w > 1e-12)
+    w = w[live]
+    rul = A[live] - zm * B[live] + (tm - t[-1])  # life - matched "now" on path j
+    rul[np.isnan(rul)] = np.inf
+    np.maximum(rul, 0.0, out=rul)
     if n_samples is not None and rul.size > n_samples:
-        idx = as_generator(rng).choice(rul.size, size=int(n_samples), p=w / w.sum())
+        idx = _draw(w, int(n_samples), as_generator(rng))
         return RULDistribution.from_samples(rul[idx], horizon=H)
     return RULDistribution.from_samples(rul, horizon=H, weights=w)
+
+
+def _draw(w: np.ndarray, n: int, g: np.random.Generator) -> np.ndarray:
+    """``n`` indices drawn with replacement with probabilities ``w / w.sum()``: the draw of
+    ``Generator.choice(w.size, n, p=...)`` (inverse CDF of ``n`` uniforms) without its
+    O(M) checks of ``p``."""
+    cdf = np.cumsum(w / w.sum())
+    cdf /= cdf[-1]
+    return cdf.searchsorted(g.random(n), side="right")
 
 
 def rescale_rul(d: RULDistribution, factor: float) -> RULDistribution:
