@@ -130,3 +130,18 @@ def test_study_particle_filter_rao_blackwellises_a_conditionally_linear_model():
     assert f.n_particles == st["n_particles"] and f.shrinkage == st["shrinkage"]
     f = _make_filter("pf", prob, {**st, "rao_blackwell": False}, np.random.default_rng(0))
     assert type(f) is ParticleFilter
+
+
+def test_rbpf_sample_of_a_singular_covariance():
+    """A belief whose linear covariance is singular (perfectly correlated wear and bias)
+    still samples, with that correlation."""
+    from wearfilter.estimation import ConditionalGaussianBelief
+
+    n = 3
+    P = np.zeros((n, 3, 3))
+    P[:, :2, :2] = [[1.0, 1.0], [1.0, 1.0]]
+    b = ConditionalGaussianBelief(np.zeros((n, 6)), P, np.zeros(n), (0, 3, 4))
+    s = b.sample(20_000, rng=np.random.default_rng(0))
+    assert np.allclose(s[:, 0], s[:, 3], atol=1e-5)
+    assert abs(s[:, 0].std() - 1.0) < 5 / math.sqrt(2 * 20_000)
+    assert np.all(s[:, 4] == 0.0)

@@ -119,9 +119,8 @@ class ConditionalGaussianBelief:
         n = check_int("n", n, 1)
         idx = g.choice(self.x.shape[0], size=n, p=self.weights)
         out = self.x[idx].copy()
-        L = np.linalg.cholesky(self.P[idx] + 1e-300 * np.eye(len(self.linear)))
         z = g.standard_normal((n, len(self.linear)))
-        out[:, list(self.linear)] += np.einsum("ijk,ik->ij", L, z)
+        out[:, list(self.linear)] += np.einsum("ijk,ik->ij", _psd_factor(self.P)[idx], z)
         return out
 
     def quantile(self, q) -> np.ndarray:
@@ -279,6 +278,21 @@ class RaoBlackwellParticleFilter(Filter):
                                            rng=self.rng)
         n = x.shape[0]
         return ConditionalGaussianBelief(x, P, np.zeros(n), b.linear, b.state_names)
+
+
+def _psd_factor(P: np.ndarray) -> np.ndarray:
+    """``L`` with ``L L^T = P`` for a stack (n, m, m) of covariances: Cholesky with a jitter
+    of 1e-12 of each diagonal, or (a singular one, e.g. a state known exactly, or one that
+    rounding left indefinite) the eigen-decomposition with negative eigenvalues clipped
+    to 0."""
+    m = P.shape[-1]
+    d = np.diagonal(P, axis1=1, axis2=2)
+    jit = np.einsum("ij,jk->ijk", 1e-12 * np.abs(d), np.eye(m))
+    try:
+        return np.linalg.cholesky(P + jit)
+    except np.linalg.LinAlgError:
+        w, V = np.linalg.eigh(0.5 * (P + np.swapaxes(P, 1, 2)))
+        return V * np.sqrt(np.maximum(w, 0.0))[:, None, :]
 
 
 def _logsumexp(a: np.ndarray) -> float:
