@@ -469,26 +469,34 @@ def test_learned_noise_recovers_the_simulated_intensities():
     assert fit.K_walk < 2e-6  # no drift invented: 1e-7 simulated (20x below its prior scale)
 
 
+def _run_in_units(taus, excess=0.5, T=900):
+    from wearfilter.estimation import ClutchRobustModel, RobustNoise
+
+    noise = RobustNoise(K_walk=0.0, stroke_sd=5e-6, bias_walk=0.2e-6, run_in=100.0)
+    units = []
+    for s, (tau, ex) in enumerate(zip(taus, np.broadcast_to(excess, len(taus)))):
+        sim = ClutchRobustModel(noise=replace(noise, run_in=tau), temperature_dependent=False)
+        us = pd.DataFrame(_robust_inputs(T, seed=s))
+        k = sim.K_prior[0]
+        x0 = np.array([0.0, k, 0.0, 0.0, 0.0, ex * k])
+        _, ys = sim.simulate(T, us, rng=np.random.default_rng(20 + s), x0=x0)
+        units.append(ClutchRobustModel(inputs=us, measurements_data=ys))
+    return units, noise
+
+
 def test_running_in_spread_recovers_each_units_time_constant():
     """Units simulated with running-in time constants 60...200 engagements: each unit's
     estimate lies within 4 standard errors of its own (the error from the curvature of the
-    unit's log-likelihood in log run_in), and the spread is the predictive sd of the
-    Student-t law of a new unit's log time constant (the formula, on the estimates)."""
-    from wearfilter.estimation import ClutchRobustModel, RobustNoise, learn_run_in_spread
+    unit's log-likelihood in log run_in), and the spread is the DerSimonian-Laird
+    predictive sd computed here from those estimates and errors."""
+    from wearfilter.estimation import learn_run_in_spread
     from wearfilter.estimation.clutch_learn import unit_loglik
 
-    noise = RobustNoise(K_walk=0.0, stroke_sd=5e-6, bias_walk=0.2e-6, run_in=100.0)
     taus = np.array([60.0, 80.0, 110.0, 150.0, 200.0])
-    units = []
-    for s, tau in enumerate(taus):
-        sim = ClutchRobustModel(noise=replace(noise, run_in=tau), temperature_dependent=False)
-        us = pd.DataFrame(_robust_inputs(900, seed=s))
-        k = sim.K_prior[0]
-        x0 = np.array([0.0, k, 0.0, 0.0, 0.0, 0.5 * k])
-        _, ys = sim.simulate(900, us, rng=np.random.default_rng(20 + s), x0=x0)
-        units.append(ClutchRobustModel(inputs=us, measurements_data=ys))
+    units, noise = _run_in_units(taus)
     spread, est = learn_run_in_spread(units, noise)
     assert est.shape == (5,)
+    x, se = np.log(est), []
     for m, t_hat, t in zip(units, est, taus):
         mm = m.with_noise(noise, temperature_dependent=False, running_in=True)
 
@@ -499,11 +507,32 @@ def test_running_in_spread_recovers_each_units_time_constant():
         lt = math.log(t_hat)
         curv = -(ll(lt + h) - 2.0 * ll(lt) + ll(lt - h)) / h ** 2
         assert curv > 0
-        assert abs(lt - math.log(t)) < 4.0 / math.sqrt(curv), (t_hat, t)
-    s = np.std(np.log(est), ddof=1)
-    assert spread == pytest.approx(s * math.sqrt((1 + 1 / 5) * 4 / 2), rel=1e-12)
+        se.append(1 / math.sqrt(curv))
+        assert abs(lt - math.log(t)) < 4.0 * se[-1], (t_hat, t)
+    w = 1 / np.square(se)
+    xb = w @ x / w.sum()
+    s2 = max(0.0, (w @ (x - xb) ** 2 - 4) / (w.sum() - w @ w / w.sum()))
+    vc = 1 / np.sum(1 / (np.square(se) + s2))
+    assert spread == pytest.approx(math.sqrt((s2 + vc) * 4 / 2), rel=1e-6)
+    # the simulated log time constants have sd 0.47: the spread is of that order
+    assert 0.2 < spread < 1.5
     with pytest.raises(ValueError, match="models has 1 unit"):
         learn_run_in_spread(units[:1], noise)
+
+
+def test_running_in_spread_is_not_inflated_by_a_unit_without_running_in():
+    """A unit with no running-in excess has a weakly identified run_in: its estimate may
+    land far away (here about 11 engagements), but it is weighted by its precision, so the
+    spread stays within twice that of the other four (all at 100 engagements: estimation
+    error only) and far below the unweighted predictive sd of the five estimates."""
+    from wearfilter.estimation import learn_run_in_spread
+
+    units, noise = _run_in_units([100.0] * 5, excess=[0.5, 0.5, 0.5, 0.5, 0.0])
+    spread, est = learn_run_in_spread(units, noise)
+    ref, _ = learn_run_in_spread(units[:4], noise)
+    unweighted = np.std(np.log(est), ddof=1) * math.sqrt((1 + 1 / 5) * 4 / 2)
+    assert spread < 2.0 * ref
+    assert spread < 0.25 * unweighted
 
 
 def test_robust_forecast_keeps_measurement_effects_out_of_the_wear():

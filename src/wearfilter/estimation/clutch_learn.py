@@ -219,16 +219,20 @@ def learn_run_in_spread(models: Sequence[ClutchRobustModel], noise: RobustNoise,
                         gate: float = DEFAULT_GATE) -> tuple[float, np.ndarray]:
     """Unit-to-unit spread of the running-in time constant over a training fleet.
 
-    Each unit's own time constant is its maximum-likelihood value with the other (fleet)
-    intensities of ``noise`` held (a bounded search over ``log run_in``).  The spread
-    returned is the standard deviation of the *predictive* law of a new unit's
-    ``log run_in`` given the ``n`` training units: with ``s`` the sample standard
-    deviation of their logarithms (``ddof = 1``), a Student-t law with ``nu = n - 1``
-    degrees of freedom and scale ``s sqrt(1 + 1/n)``, whose standard deviation is
-    ``s sqrt((1 + 1/n) nu / (nu - 2))`` (``nu`` is floored at 3, where the variance of a
-    t law exists: fewer than 4 units are treated as 4).  A few training units give a
-    rough ``s``; the predictive law widens for it.  ``s`` includes each unit's estimation
-    error, so it errs on the wide side too.
+    Each unit's own ``x_u = log run_in`` is its maximum-likelihood value with the other
+    (fleet) intensities of ``noise`` held (a bounded search), and its standard error
+    ``se_u`` comes from the curvature of the unit's log-likelihood there (a unit whose
+    likelihood is flat in ``run_in`` has a large one).  The between-unit variance is the
+    random-effects (DerSimonian-Laird) estimate
+
+    .. math:: s^2 = \\max\\Bigl(0, \\frac{Q - (n - 1)}{\\sum w - \\sum w^2 / \\sum w}\\Bigr),
+              \\quad Q = \\sum_u w_u (x_u - \\bar x_w)^2, \\quad w_u = se_u^{-2},
+
+    so a poorly identified unit counts for little.  The spread returned is the standard
+    deviation of the predictive law of a new unit's ``log run_in``: ``sqrt(s^2 + 1 / sum_u
+    (se_u^2 + s^2)^-1)`` (the between-unit variance plus that of the estimated centre),
+    times ``sqrt(nu / (nu - 2))`` with ``nu = max(n - 1, 3)``, the variance of a Student-t
+    law, because a few units estimate the variance roughly.
 
     Parameters
     ----------
@@ -252,7 +256,7 @@ def learn_run_in_spread(models: Sequence[ClutchRobustModel], noise: RobustNoise,
     if len(models) < 2:
         raise ValueError(f"models has {len(models)} unit(s): the spread needs at least 2")
     lo, hi = (math.log(b) for b in _RUN_IN_BOUNDS)
-    taus = []
+    xs, ses = [], []
     for m in models:
         m = m.with_noise(noise, temperature_dependent=temperature_dependent, running_in=True)
         a = unit_arrays(m)
@@ -264,9 +268,20 @@ def learn_run_in_spread(models: Sequence[ClutchRobustModel], noise: RobustNoise,
 
         res = minimize_scalar(nll, bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-3})
-        taus.append(math.exp(float(res.x)))
-    taus = np.array(taus)
-    n = taus.size
+        x = float(res.x)
+        h = 0.05
+        curv = (nll(min(x + h, hi)) - 2.0 * nll(x) + nll(max(x - h, lo))) / (h * h)
+        xs.append(x)
+        ses.append(1.0 / math.sqrt(curv) if curv > 0 else math.inf)
+    x, se = np.array(xs), np.array(ses)
+    w = np.where(np.isfinite(se), 1.0 / np.square(se), 0.0)
+    if np.count_nonzero(w) < 2:
+        raise ValueError("fewer than 2 training units identify their running-in time "
+                         "constant (a flat likelihood in run_in)")
+    xbar = float(w @ x / w.sum())
+    q = float(w @ np.square(x - xbar))
+    n = int(np.count_nonzero(w))
+    s2 = max(0.0, (q - (n - 1)) / (w.sum() - float(w @ w) / w.sum()))
+    var_centre = 1.0 / float(np.sum(1.0 / (np.square(se[w > 0]) + s2)))
     nu = max(n - 1, 3)
-    s = float(np.std(np.log(taus), ddof=1))
-    return s * math.sqrt((1.0 + 1.0 / n) * nu / (nu - 2.0)), taus
+    return math.sqrt((s2 + var_centre) * nu / (nu - 2.0)), np.exp(x)
