@@ -535,6 +535,37 @@ def test_running_in_spread_is_not_inflated_by_a_unit_without_running_in():
     assert spread < 0.25 * unweighted
 
 
+def test_random_run_in_does_not_invent_a_drift_of_k():
+    """Four units without any drift of K (K_walk = 0), one with a slow running-in (350
+    engagements against 50-70): a running-in time constant shared by the fleet explains the
+    slow unit by a random walk of K (which every forecast would then carry), the units' own
+    time constants (random effects) do not; the profile likelihood is the higher, and each
+    unit's time constant lies within 4 standard errors of its own."""
+    from wearfilter.estimation import learn_noise
+    from wearfilter.estimation.clutch_learn import _unit_log_run_in, unit_arrays
+    from wearfilter.estimation.kalman_core import DEFAULT_GATE
+
+    taus = np.array([50.0, 60.0, 70.0, 350.0])
+    units, _ = _run_in_units(taus)
+    shared = learn_noise(units, temperature_dependent=False, running_in=True)
+    rand = learn_noise(units, temperature_dependent=False, running_in=True,
+                       random_run_in=True)
+    k = units[0].K_prior[0]
+    assert shared.noise.K_walk > 1e-3 * k  # the drift the shared fit invents
+    assert rand.noise.K_walk < 1e-5 * k
+    assert rand.loglik > shared.loglik
+    assert shared.unit_run_in == () and len(rand.unit_run_in) == 4
+    ms = [m.with_noise(rand.noise, temperature_dependent=False, running_in=True)
+          for m in units]
+    xs, ses = _unit_log_run_in(ms, [unit_arrays(m) for m in ms], rand.noise, DEFAULT_GATE)
+    assert np.allclose(np.exp(xs), rand.unit_run_in)
+    assert np.all(np.abs(xs - np.log(taus)) < 4.0 * ses), (np.exp(xs), ses)
+    # the centre lies among the units' time constants
+    assert min(rand.unit_run_in) < rand.noise.run_in < max(rand.unit_run_in)
+    with pytest.raises(ValueError, match="random_run_in needs at least 2"):
+        learn_noise(units[:1], running_in=True, random_run_in=True)
+
+
 def test_robust_forecast_keeps_measurement_effects_out_of_the_wear():
     from wearfilter.estimation import ClutchRobustModel, RobustNoise
 

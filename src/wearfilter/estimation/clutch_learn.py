@@ -38,6 +38,7 @@ import numpy as np
 
 from wearfilter.estimation.clutch_robust import ClutchRobustModel, RobustNoise
 from wearfilter.estimation.kalman_core import DEFAULT_GATE
+from wearfilter.util.validate import check_int
 
 __all__ = ["learn_noise", "LearnedNoise", "unit_loglik", "unit_arrays", "learn_run_in_spread"]
 
@@ -60,6 +61,9 @@ class LearnedNoise:
         Size of the training fleet.
     temperature_dependent, running_in : bool
         The model form they were learned for.
+    unit_run_in : tuple of float [engagements]
+        With ``random_run_in``: each training unit's own running-in time constant (the
+        fleet's ``noise.run_in`` is then their precision-weighted centre); empty otherwise.
     """
 
     noise: RobustNoise
@@ -68,6 +72,7 @@ class LearnedNoise:
     n_readings: int
     temperature_dependent: bool
     running_in: bool = True
+    unit_run_in: tuple = ()
 
     def as_dict(self) -> dict:
         return {**self.noise.as_dict(), "loglik": self.loglik, "n_units": self.n_units,
@@ -99,13 +104,14 @@ def _kf_loglik(g, dT, hr, y, n, x0, P0, km, vm, qK2, qb2, R, td, tau, gate
     P = P0.copy()
     d = 6
     total = 0.0
+    row = np.empty(d)
+    ph = np.empty(d)
     for t in range(g.size):
         # predict: x = F x, P = F P F' + Q (F = I + e_0 (g e_1 + g dT e_2 + g ph e_5)')
         f1 = g[t]
         f2 = g[t] * dT[t] if td else 0.0
         f5 = g[t] * math.exp(-n[t] / tau) if tau > 0.0 else 0.0
         x[0] += f1 * x[1] + f2 * x[2] + f5 * x[5]
-        row = np.empty(d)
         for j in range(d):
             row[j] = P[0, j] + f1 * P[1, j] + f2 * P[2, j] + f5 * P[5, j]
         p00 = row[0] + f1 * row[1] + f2 * row[2] + f5 * row[5]
@@ -120,25 +126,29 @@ def _kf_loglik(g, dT, hr, y, n, x0, P0, km, vm, qK2, qb2, R, td, tau, gate
         P[3, 3] += qb2
         if not math.isfinite(y[t]):
             continue
-        # update with h = [1, 0, 0, 1, -hr]
-        h = np.zeros(d)
-        h[0] = 1.0
-        h[3] = 1.0
-        h[4] = -hr[t]
-        ph = P @ h
-        S = h @ ph + R
-        nu = y[t] - h @ x
+        # update with h = [1, 0, 0, 1, -hr, 0]: ph = P h, S = h' P h + R
+        hr_t = hr[t]
+        for i in range(d):
+            ph[i] = P[i, 0] + P[i, 3] - hr_t * P[i, 4]
+        S = ph[0] + ph[3] - hr_t * ph[4] + R
+        nu = y[t] - (x[0] + x[3] - hr_t * x[4])
         if S <= 0.0 or not math.isfinite(S):
             return -np.inf
         if abs(nu) > gate * math.sqrt(S):
             continue
         total += -0.5 * (nu * nu / S + math.log(S) + _LOG_2PI)
-        K = ph / S
-        x += K * nu
-        # Joseph form P = (I - K h') P (I - K h')' + K R K'
-        A = np.eye(d) - np.outer(K, h)
-        P = A @ P @ A.T + np.outer(K, K) * R
-        P = 0.5 * (P + P.T)
+        # gain K = ph / S; Joseph form (I - K h') P (I - K h')' + K R K' expanded:
+        # P - K ph' - ph K' + K K' (h' P h + R), symmetrised
+        for i in range(d):
+            x[i] += ph[i] / S * nu
+        for i in range(d):
+            ki = ph[i] / S
+            for j in range(i, d):
+                kj = ph[j] / S
+                v = P[i, j] - ki * ph[j] - ph[i] * kj + ki * kj * S
+                w = P[j, i] - kj * ph[i] - ph[j] * ki + kj * ki * S
+                P[i, j] = 0.5 * (v + w)
+                P[j, i] = P[i, j]
     return total
 
 
@@ -163,8 +173,9 @@ def _noise(theta: np.ndarray, k_ref: float) -> RobustNoise:
 
 
 def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: bool = True,
-                running_in: bool = True, gate: float = DEFAULT_GATE,
-                max_evals: int = 500) -> LearnedNoise:
+                running_in: bool = True, random_run_in: bool = False,
+                gate: float = DEFAULT_GATE, max_evals: int = 500,
+                sweeps: int = 2) -> LearnedNoise:
     """Maximum-marginal-likelihood noise intensities over a training fleet.
 
     Parameters
@@ -174,10 +185,21 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
     temperature_dependent, running_in : bool
         The model form to learn them for (with running-in, its time constant is learned
         too).
+    random_run_in : bool
+        With running-in: each unit has its own time constant (a random effect, as the
+        forecasts of a new unit assume, :func:`learn_run_in_spread`) rather than one shared
+        by the fleet.  The shared fit starts a block-coordinate ascent of the profile
+        likelihood: each unit's maximum-likelihood time constant with the intensities held,
+        then the intensities with the time constants held, ``sweeps`` times; the returned
+        ``run_in`` is the units' precision-weighted centre.  A unit whose running-in is
+        slow then no longer reads as a drifting coefficient (a large ``K_walk``) for every
+        unit.
     gate : float
         Innovation gate of the likelihood [standard deviations] (the filters' default).
     max_evals : int
-        Budget of likelihood evaluations of the Nelder-Mead search.
+        Budget of likelihood evaluations of each Nelder-Mead search.
+    sweeps : int
+        Block-coordinate sweeps with ``random_run_in``.
 
     Returns
     -------
@@ -204,10 +226,36 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
                    options={"maxfev": int(max_evals), "xatol": 1e-3, "fatol": 1e-3,
                             "initial_simplex": x0 + np.vstack([np.zeros(x0.size),
                                                                np.eye(x0.size)])})
-    noise = _noise(res.x, k_ref)
+    noise, loglik, taus = _noise(res.x, k_ref), -float(res.fun), ()
+    if running_in and random_run_in:
+        if len(ms) < 2:
+            raise ValueError(f"models has {len(ms)} unit(s): random_run_in needs at least 2")
+        sweeps = check_int("sweeps", sweeps, 1)
+        theta = np.asarray(res.x[:4], dtype=float)
+        for _ in range(sweeps):
+            xs, ses = _unit_log_run_in(ms, arrays, noise, gate)
+            taus = tuple(float(v) for v in np.exp(xs))
+
+            def nll_units(th, taus=taus):
+                nz = _noise(np.r_[th, 0.0], k_ref)
+                tot = 0.0
+                for m, a, tu in zip(ms, arrays, taus):
+                    tot += unit_loglik(m.with_noise(replace(nz, run_in=tu)), a, gate=gate)
+                return -tot if math.isfinite(tot) else 1e300
+
+            r = minimize(nll_units, theta, method="Nelder-Mead",
+                         options={"maxfev": int(max_evals), "xatol": 1e-3, "fatol": 1e-3,
+                                  "initial_simplex": theta + np.vstack([np.zeros(4),
+                                                                        np.eye(4)])})
+            theta, loglik = np.asarray(r.x, dtype=float), -float(r.fun)
+            noise = _noise(np.r_[theta, 0.0], k_ref)
+        xs, ses = _unit_log_run_in(ms, arrays, noise, gate)
+        centre, _ = _random_effects(xs, ses)
+        noise, taus = replace(noise, run_in=math.exp(centre)), tuple(float(v) for v in
+                                                                    np.exp(xs))
     n_read = int(sum(np.isfinite(a[3]).sum() for a in arrays))
-    return LearnedNoise(noise, -float(res.fun), len(ms), n_read, temperature_dependent,
-                        running_in)
+    return LearnedNoise(noise, loglik, len(ms), n_read, temperature_dependent, running_in,
+                        taus)
 
 
 #: bounds of a unit's running-in time constant in :func:`learn_run_in_spread` [engagements]
@@ -251,16 +299,24 @@ def learn_run_in_spread(models: Sequence[ClutchRobustModel], noise: RobustNoise,
         The predictive standard deviation of a new unit's ``log run_in`` [-] and the
         training units' time constants [engagements].
     """
-    from scipy.optimize import minimize_scalar
-
     if len(models) < 2:
         raise ValueError(f"models has {len(models)} unit(s): the spread needs at least 2")
+    ms = [m.with_noise(noise, temperature_dependent=temperature_dependent, running_in=True)
+          for m in models]
+    xs, ses = _unit_log_run_in(ms, [unit_arrays(m) for m in ms], noise, gate)
+    return _random_effects(xs, ses)[1], np.exp(xs)
+
+
+def _unit_log_run_in(ms, arrays, noise: RobustNoise, gate: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Each unit's maximum-likelihood ``log run_in`` with the other intensities of ``noise``
+    held (a bounded search) and its standard error from the curvature of the unit's
+    log-likelihood there (infinite where the likelihood is flat)."""
+    from scipy.optimize import minimize_scalar
+
     lo, hi = (math.log(b) for b in _RUN_IN_BOUNDS)
     xs, ses = [], []
-    for m in models:
-        m = m.with_noise(noise, temperature_dependent=temperature_dependent, running_in=True)
-        a = unit_arrays(m)
-
+    for m, a in zip(ms, arrays):
         def nll(log_tau, m=m, a=a):
             ll = unit_loglik(m.with_noise(replace(noise, run_in=math.exp(log_tau))), a,
                              gate=gate)
@@ -273,7 +329,13 @@ def learn_run_in_spread(models: Sequence[ClutchRobustModel], noise: RobustNoise,
         curv = (nll(min(x + h, hi)) - 2.0 * nll(x) + nll(max(x - h, lo))) / (h * h)
         xs.append(x)
         ses.append(1.0 / math.sqrt(curv) if curv > 0 else math.inf)
-    x, se = np.array(xs), np.array(ses)
+    return np.array(xs), np.array(ses)
+
+
+def _random_effects(x: np.ndarray, se: np.ndarray) -> tuple[float, float]:
+    """DerSimonian-Laird random-effects centre of the estimates ``x`` with standard errors
+    ``se`` and the predictive standard deviation of a new unit's value (see
+    :func:`learn_run_in_spread`)."""
     w = np.where(np.isfinite(se), 1.0 / np.square(se), 0.0)
     if np.count_nonzero(w) < 2:
         raise ValueError("fewer than 2 training units identify their running-in time "
@@ -282,6 +344,8 @@ def learn_run_in_spread(models: Sequence[ClutchRobustModel], noise: RobustNoise,
     q = float(w @ np.square(x - xbar))
     n = int(np.count_nonzero(w))
     s2 = max(0.0, (q - (n - 1)) / (w.sum() - float(w @ w) / w.sum()))
-    var_centre = 1.0 / float(np.sum(1.0 / (np.square(se[w > 0]) + s2)))
+    w_re = np.where(w > 0, 1.0 / (np.square(se) + s2), 0.0)
+    centre = float(w_re @ x / w_re.sum())
+    var_centre = 1.0 / float(w_re.sum())
     nu = max(n - 1, 3)
-    return math.sqrt((s2 + var_centre) * nu / (nu - 2.0)), np.exp(x)
+    return centre, math.sqrt((s2 + var_centre) * nu / (nu - 2.0))

@@ -294,12 +294,12 @@ def clutch_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Fil
 #: the model forms of ``"clutch_robust"`` averaged by marginal likelihood:
 #: name -> (temperature-dependent K, running-in transient)
 ROBUST_FORMS = {"running_in_K": (False, True), "thermal_K": (True, True)}
-#: one unit's running-in is faster or slower than the fleet's: form ``running_in_K`` is
-#: averaged over a log-normal time constant around the learned one, with the unit-to-unit
-#: spread ``s`` learned on the training fleet, by 3-point Gauss-Hermite quadrature: name ->
-#: (node in units of ``s``, quadrature weight)
-RUN_IN_NODES = {"run_in_fast": (-math.sqrt(3.0), 1.0 / 6.0), "running_in_K": (0.0, 2.0 / 3.0),
-                "run_in_slow": (math.sqrt(3.0), 1.0 / 6.0)}
+#: one unit's running-in is faster or slower than the fleet's: each form is averaged over a
+#: log-normal time constant around the fleet's centre, with the unit-to-unit spread ``s``
+#: learned on the training fleet (each unit's time constant a random effect), by 3-point
+#: Gauss-Hermite quadrature: name suffix -> (node in units of ``s``, quadrature weight)
+RUN_IN_NODES = {"_fast": (-math.sqrt(3.0), 1.0 / 6.0), "": (0.0, 2.0 / 3.0),
+                "_slow": (math.sqrt(3.0), 1.0 / 6.0)}
 #: the units of the training fleet of ``"clutch_robust"`` (``settings["training_units"]``)
 TRAINING_UNITS = 4
 #: index of the training fleet's root seed under the study seed (never a study unit)
@@ -316,7 +316,10 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
     :class:`~wearfilter.estimation.LearnedNoise`: the noise intensities learned by maximum
     marginal likelihood (:func:`~wearfilter.estimation.learn_noise`) from a training fleet
     of ``n_units`` *other* units of the same source, the runs simulated with the root seed
-    ``run_seed(seed, 2**31 - 1)`` (never one of the study's units) and run to their end.
+    ``run_seed(seed, 2**31 - 1)`` (never one of the study's units) and run to their end;
+    each unit's running-in time constant a random effect (``random_run_in``), with
+    ``"run_in_spread"``: form -> the predictive sd of a new unit's ``log run_in``
+    (:func:`~wearfilter.estimation.learn_run_in_spread`) and ``"projection_sd"``.
     Cached per process (a worker learns once per study and source)."""
     from wearfilter.estimation import ClutchRobustModel, learn_noise, learn_run_in_spread
 
@@ -332,10 +335,13 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
                   for c in cases]
         if len(_LEARNED) >= 8:
             _LEARNED.clear()
-        learned = {name: learn_noise(models, temperature_dependent=td, running_in=ri)
+        many = len(models) > 1
+        learned = {name: learn_noise(models, temperature_dependent=td, running_in=ri,
+                                     random_run_in=ri and many)
                    for name, (td, ri) in ROBUST_FORMS.items()}
-        learned["run_in_spread"] = (learn_run_in_spread(
-            models, learned["running_in_K"].noise)[0] if len(models) > 1 else 0.0)
+        learned["run_in_spread"] = {
+            name: (learn_run_in_spread(models, learned[name].noise, temperature_dependent=td)[0]
+                   if ri and many else 0.0) for name, (td, ri) in ROBUST_FORMS.items()}
         learned["projection_sd"] = projection_error_sd(cases, models)
         _LEARNED[key] = learned
     return _LEARNED[key]
@@ -406,12 +412,13 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
         P = preset(case.preset)
         base = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
                                           command=P.command, wear_limit=case.wear_limit)
-        spread = case._cache[("run_in_spread", n_train)] = float(learned["run_in_spread"])
+        spreads = case._cache[("run_in_spread", n_train)] = dict(learned["run_in_spread"])
         forms = {}
         for name, (td, ri) in ROBUST_FORMS.items():
-            noise = learned[name].noise
-            variants = RUN_IN_NODES if name == "running_in_K" else {name: (0.0, 1.0)}
-            for vname, (z, w) in variants.items():
+            noise, spread = learned[name].noise, spreads[name]
+            variants = RUN_IN_NODES if ri and spread > 0 else {"": (0.0, 1.0)}
+            for suffix, (z, w) in variants.items():
+                vname = name + suffix
                 nz = dataclasses.replace(noise, run_in=noise.run_in * math.exp(z * spread))
                 forms[vname] = (base.with_noise(nz, temperature_dependent=td, running_in=ri),
                                 learned[name], w / len(ROBUST_FORMS))
@@ -433,7 +440,8 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
             forecast={"horizon": case.horizon},
             filter_options={"robust_df": float(settings.get("robust_df", 4.0))}
             if filter_kind == "pf" else {}, diagnostics=diag))
-        diag["run_in_spread"] = case._cache[("run_in_spread", n_train)]
+        for form, sd in case._cache[("run_in_spread", n_train)].items():
+            diag[f"{form}_run_in_spread"] = sd
     prior = tuple(w for _, _, w in case._cache[key].values())
     return ModelSet(tuple(probs), tuple(case._cache[key]), prior=prior, weight_filter="kf")
 
