@@ -564,6 +564,10 @@ def test_random_run_in_does_not_invent_a_drift_of_k():
     assert min(rand.unit_run_in) < rand.noise.run_in < max(rand.unit_run_in)
     with pytest.raises(ValueError, match="random_run_in needs at least 2"):
         learn_noise(units[:1], running_in=True, random_run_in=True)
+    with pytest.raises(ValueError, match="random_run_in = True needs running_in = True"):
+        learn_noise(units, running_in=False, random_run_in=True)
+    with pytest.raises(ValueError, match="sweeps"):
+        learn_noise(units, running_in=True, random_run_in=True, sweeps=0)
 
 
 def test_robust_forecast_keeps_measurement_effects_out_of_the_wear():

@@ -211,6 +211,13 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
                        running_in=running_in) for m in models]
     if not ms:
         raise ValueError("models is empty: expected at least one training unit")
+    if random_run_in:
+        if not running_in:
+            raise ValueError("random_run_in = True needs running_in = True (a form without "
+                             "running-in has no time constant)")
+        if len(ms) < 2:
+            raise ValueError(f"models has {len(ms)} unit(s): random_run_in needs at least 2")
+        sweeps = check_int("sweeps", sweeps, 1)
     arrays = [unit_arrays(m) for m in ms]
     k_ref = ms[0].K_prior[0] / ms[0].noise.K_scale
 
@@ -227,10 +234,7 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
                             "initial_simplex": x0 + np.vstack([np.zeros(x0.size),
                                                                np.eye(x0.size)])})
     noise, loglik, taus = _noise(res.x, k_ref), -float(res.fun), ()
-    if running_in and random_run_in:
-        if len(ms) < 2:
-            raise ValueError(f"models has {len(ms)} unit(s): random_run_in needs at least 2")
-        sweeps = check_int("sweeps", sweeps, 1)
+    if random_run_in:
         theta = np.asarray(res.x[:4], dtype=float)
         for _ in range(sweeps):
             xs, ses = _unit_log_run_in(ms, arrays, noise, gate)
