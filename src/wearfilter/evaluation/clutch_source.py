@@ -54,7 +54,8 @@ from wearfilter.world import (
 )
 
 __all__ = ["ClutchSource", "ClutchCase", "clutch_problem", "robust_problem",
-           "training_fleet_noise", "ROBUST_FORMS", "TRAINING_UNITS"]
+           "training_fleet_noise", "ROBUST_FORMS", "TRAINING_UNITS", "ProjectionError",
+           "projection_error", "fit_projection_error"]
 
 
 @dataclass(frozen=True)
@@ -319,7 +320,8 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
     ``run_seed(seed, 2**31 - 1)`` (never one of the study's units) and run to their end;
     each unit's running-in time constant a random effect (``random_run_in``), with
     ``"run_in_spread"``: form -> the predictive sd of a new unit's ``log run_in``
-    (:func:`~wearfilter.estimation.learn_run_in_spread`) and ``"projection_sd"``.
+    (:func:`~wearfilter.estimation.learn_run_in_spread`) and ``"projection"``
+    (:class:`ProjectionError`).
     Cached per process (a worker learns once per study and source)."""
     from wearfilter.estimation import ClutchRobustModel, learn_noise, learn_run_in_spread
 
@@ -342,24 +344,79 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
         learned["run_in_spread"] = {
             name: (learn_run_in_spread(models, learned[name].noise, temperature_dependent=td)[0]
                    if ri and many else 0.0) for name, (td, ri) in ROBUST_FORMS.items()}
-        learned["projection_sd"] = projection_error_sd(cases, models)
+        learned["projection"] = projection_error(cases, models)
         _LEARNED[key] = learned
     return _LEARNED[key]
 
 
 #: the prediction points (fractions of life) of the projection backtest on the training fleet
-PROJECTION_FRACTIONS = (0.2, 0.4, 0.6, 0.8)
+PROJECTION_FRACTIONS = (0.2, 0.4, 0.6, 0.8, 0.9)
+#: candidate bandwidths [log engagements] of :class:`ProjectionError` (inf: one constant sd)
+PROJECTION_BANDWIDTHS = (0.15, 0.25, 0.4, 0.7, math.inf)
 
 
-def projection_error_sd(cases, models) -> float:
-    """Root-mean-square log error [-] of the calibrated projection of the future Archard
-    load-distance on a training fleet: at each prediction point of each case, the run's
-    actual future schedule is projected through the conditions table, corrected by
-    :meth:`ClutchCase.projection_calibration` of its history, and its summed ``W L`` compared
-    with the measured one.  The forecasts draw one log-normal factor of this sd per usage
-    scenario, so the table's own error enters the RUL distribution."""
-    errs = []
-    for case, model in zip(cases, models):
+@dataclass(frozen=True)
+class ProjectionError:
+    """The error of the calibrated projection of the future Archard load-distance, learned
+    by a backtest on a training fleet, as a function of the history length ``k``.
+
+    At each backtest prediction point ``j`` (``k_j`` engagements seen) the log error ``e_j``
+    of the projected against the measured future load-distance is known; the sd at ``k`` is
+    the kernel-weighted root-mean-square
+
+    .. math:: sd(k) = \\sqrt{\\sum_j w_j e_j^2 / \\sum_j w_j}, \\qquad
+              w_j = \\exp(-\\tfrac12 ((\\log k - \\log k_j) / h)^2),
+
+    with the bandwidth ``h`` chosen among :data:`PROJECTION_BANDWIDTHS` by the
+    leave-one-unit-out Gaussian log score of the errors (``h = inf``: one sd for every
+    ``k``, the choice when the errors do not depend on the history length).
+
+    Attributes
+    ----------
+    log_k : tuple of float
+        ``log k_j`` [log engagements].
+    errors : tuple of float
+        ``e_j`` [-].
+    bandwidth : float
+        ``h`` [log engagements].
+    """
+
+    log_k: tuple = ()
+    errors: tuple = ()
+    bandwidth: float = math.inf
+
+    @property
+    def pooled(self) -> float:
+        """The root-mean-square error over all prediction points [-]."""
+        e = np.asarray(self.errors, dtype=float)
+        return float(np.sqrt(np.mean(e * e))) if e.size else 0.0
+
+    def sd(self, k: int) -> float:
+        """The sd [-] of the log error after ``k`` >= 1 observed engagements."""
+        return _kernel_rms(np.asarray(self.log_k), np.asarray(self.errors),
+                           math.log(max(int(k), 1)), self.bandwidth)
+
+
+def _kernel_rms(log_k: np.ndarray, e: np.ndarray, at: float, h: float) -> float:
+    if e.size == 0:
+        return 0.0
+    if math.isinf(h):
+        return float(np.sqrt(np.mean(e * e)))
+    w = np.exp(-0.5 * np.square((at - log_k) / h))
+    if w.sum() <= 1e-300:  # far from every training point: the nearest one's
+        w = (np.abs(at - log_k) == np.abs(at - log_k).min()).astype(float)
+    return float(np.sqrt(w @ (e * e) / w.sum()))
+
+
+def projection_error(cases, models) -> ProjectionError:
+    """The :class:`ProjectionError` of the calibrated projection on a training fleet: at
+    each prediction point of each case, the run's actual future schedule is projected
+    through the conditions table, corrected by :meth:`ClutchCase.projection_calibration`
+    of its history, and its summed ``W L`` compared with the measured one.  The forecasts
+    draw one log-normal factor of ``sd(k)`` per usage scenario, so the table's own error
+    enters the RUL distribution."""
+    log_k, errs, unit = [], [], []
+    for u, (case, model) in enumerate(zip(cases, models)):
         e = case.run.engagements
         life = int(case.life)
         for k in case.steps:
@@ -377,10 +434,42 @@ def projection_error_sd(cases, models) -> float:
                                        wear=wear, wear_coefficient=float(model.K_prior[0]),
                                        hardness=model.hardness)
             wl_p = ratio * float(np.sum(proj["normal_load"] * proj["sliding_distance"]))
-            u = model.inputs.iloc[k:life]
-            wl = float(np.sum(u["load"] * u["sliding_distance"]))
+            uu = model.inputs.iloc[k:life]
+            wl = float(np.sum(uu["load"] * uu["sliding_distance"]))
+            log_k.append(math.log(k))
             errs.append(math.log(wl / wl_p))
-    return float(np.sqrt(np.mean(np.square(errs)))) if errs else 0.0
+            unit.append(u)
+    return fit_projection_error(log_k, errs, unit)
+
+
+def fit_projection_error(log_k, errors, units) -> ProjectionError:
+    """A :class:`ProjectionError` from backtest points: ``log_k`` [log engagements] and log
+    ``errors`` [-] of the points, ``units`` the training unit of each (the bandwidth is
+    chosen by the leave-one-unit-out Gaussian log score)."""
+    lk, er, un = (np.asarray(v, dtype=float).ravel() for v in (log_k, errors, units))
+    if not lk.size == er.size == un.size:
+        raise ValueError(f"log_k, errors and units have {lk.size}, {er.size} and {un.size} "
+                         "entries: expected the same number")
+    if not (np.isfinite(lk).all() and np.isfinite(er).all()):
+        raise ValueError("log_k and errors must be finite")
+    best, best_score = math.inf, -math.inf
+    if np.unique(un).size > 1:
+        for h in PROJECTION_BANDWIDTHS:  # leave-one-unit-out Gaussian log score
+            score = 0.0
+            for v in np.unique(un):
+                out, keep = un == v, un != v
+                sd = np.array([max(_kernel_rms(lk[keep], er[keep], x, h), 1e-6)
+                               for x in lk[out]])
+                score += float(np.sum(-np.log(sd) - 0.5 * np.square(er[out] / sd)))
+            if score > best_score + 1e-9:
+                best, best_score = h, score
+    return ProjectionError(tuple(lk.tolist()), tuple(er.tolist()), float(best))
+
+
+def projection_error_sd(cases, models) -> float:
+    """Root-mean-square log error [-] of the calibrated projection on a training fleet
+    over all its prediction points (:attr:`ProjectionError.pooled`)."""
+    return projection_error(cases, models).pooled
 
 
 def clean_key(d):
@@ -408,7 +497,7 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
     key = ("clutch_robust", n_train)
     if key not in case._cache:
         learned = training_fleet_noise(case.origin, case.study_seed, n_train)
-        case._cache[("projection_sd", n_train)] = learned["projection_sd"]
+        case._cache[("projection", n_train)] = learned["projection"]
         P = preset(case.preset)
         base = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
                                           command=P.command, wear_limit=case.wear_limit)
@@ -425,15 +514,17 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
         case._cache[key] = forms
     probs = []
     for name, (model, learned, _) in case._cache[key].items():
-        def future(k, belief, rng, model=model):
+        proj = case._cache[("projection", n_train)]
+
+        def future(k, belief, rng, model=model, proj=proj):
             return case.future_usage(
                 model, k, belief.mean, rng,
-                {"calibrate_projection": True,
-                 "projection_sd": case._cache[("projection_sd", n_train)], **settings})
+                {"calibrate_projection": True, "projection_sd": proj.sd(k), **settings})
 
         diag = {f"{name}_{k}": v for k, v in learned.noise.as_dict().items()
                 if k in ("K_walk", "bias_walk", "stroke_sd")}
-        diag["projection_sd"] = case._cache[("projection_sd", n_train)]
+        diag["projection_sd"] = proj.pooled
+        diag["projection_bandwidth"] = proj.bandwidth
         probs.append(FilterProblem(
             model=model, measurements=np.asarray(model.measurements),
             inputs=model.inputs.to_dict("records"), future=future,
