@@ -541,7 +541,7 @@ def test_random_run_in_does_not_invent_a_drift_of_k():
     slow unit by a random walk of K (which every forecast would then carry), the units' own
     time constants (random effects) do not; the profile likelihood is the higher, and each
     unit's time constant lies within 4 standard errors of its own."""
-    from wearfilter.estimation import learn_noise
+    from wearfilter.estimation import learn_noise, learn_run_in_spread
     from wearfilter.estimation.clutch_learn import _unit_log_run_in, unit_arrays
     from wearfilter.estimation.kalman_core import DEFAULT_GATE
 
@@ -560,8 +560,11 @@ def test_random_run_in_does_not_invent_a_drift_of_k():
     xs, ses = _unit_log_run_in(ms, [unit_arrays(m) for m in ms], rand.noise, DEFAULT_GATE)
     assert np.allclose(np.exp(xs), rand.unit_run_in)
     assert np.all(np.abs(xs - np.log(taus)) < 4.0 * ses), (np.exp(xs), ses)
-    # the centre lies among the units' time constants
+    # the centre lies among the units' time constants; the spread is learn_run_in_spread's
     assert min(rand.unit_run_in) < rand.noise.run_in < max(rand.unit_run_in)
+    assert rand.run_in_spread == pytest.approx(
+        learn_run_in_spread(units, rand.noise, temperature_dependent=False)[0], rel=1e-12)
+    assert shared.run_in_spread == 0.0
     with pytest.raises(ValueError, match="random_run_in needs at least 2"):
         learn_noise(units[:1], running_in=True, random_run_in=True)
     with pytest.raises(ValueError, match="random_run_in = True needs running_in = True"):

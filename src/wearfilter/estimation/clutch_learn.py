@@ -64,6 +64,9 @@ class LearnedNoise:
     unit_run_in : tuple of float [engagements]
         With ``random_run_in``: each training unit's own running-in time constant (the
         fleet's ``noise.run_in`` is then their precision-weighted centre); empty otherwise.
+    run_in_spread : float [-]
+        With ``random_run_in``: the predictive sd of a new unit's ``log run_in`` at the
+        learned intensities (the value :func:`learn_run_in_spread` gives); 0 otherwise.
     """
 
     noise: RobustNoise
@@ -73,6 +76,7 @@ class LearnedNoise:
     temperature_dependent: bool
     running_in: bool = True
     unit_run_in: tuple = ()
+    run_in_spread: float = 0.0
 
     def as_dict(self) -> dict:
         return {**self.noise.as_dict(), "loglik": self.loglik, "n_units": self.n_units,
@@ -233,7 +237,7 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
                    options={"maxfev": int(max_evals), "xatol": 1e-3, "fatol": 1e-3,
                             "initial_simplex": x0 + np.vstack([np.zeros(x0.size),
                                                                np.eye(x0.size)])})
-    noise, loglik, taus = _noise(res.x, k_ref), -float(res.fun), ()
+    noise, loglik, taus, spread = _noise(res.x, k_ref), -float(res.fun), (), 0.0
     if random_run_in:
         theta = np.asarray(res.x[:4], dtype=float)
         for _ in range(sweeps):
@@ -254,12 +258,12 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
             theta, loglik = np.asarray(r.x, dtype=float), -float(r.fun)
             noise = _noise(np.r_[theta, 0.0], k_ref)
         xs, ses = _unit_log_run_in(ms, arrays, noise, gate)
-        centre, _ = _random_effects(xs, ses)
+        centre, spread = _random_effects(xs, ses)
         noise, taus = replace(noise, run_in=math.exp(centre)), tuple(float(v) for v in
                                                                     np.exp(xs))
     n_read = int(sum(np.isfinite(a[3]).sum() for a in arrays))
     return LearnedNoise(noise, loglik, len(ms), n_read, temperature_dependent, running_in,
-                        taus)
+                        taus, spread)
 
 
 #: bounds of a unit's running-in time constant in :func:`learn_run_in_spread` [engagements]

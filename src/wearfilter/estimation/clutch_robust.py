@@ -353,6 +353,12 @@ class ClutchRobustModel(StateSpaceModel):
                 out *= np.maximum(1.0 + p.sample(shape, g), 0.0)
         return out
 
+    def _coefficient(self, x: np.ndarray, u: Inputs) -> np.ndarray:
+        """Each particle's wear coefficient ``max(K + K_T dT + K_run ph, 0)`` [-] at the
+        engagement with inputs ``u``."""
+        dT, ph = self._u_features(u)
+        return np.maximum(x[:, 1] + x[:, 2] * dT + x[:, 5] * ph, 0.0)
+
     def transition(self, x: np.ndarray, u: Inputs = None, *, rng: RNGLike = None,
                    eps=None) -> np.ndarray:
         """Monte Carlo step of the cloud: multiplicative wear increment (coefficient
@@ -362,9 +368,7 @@ class ClutchRobustModel(StateSpaceModel):
         out = x.copy()
         n = x.shape[0]
         if u:
-            dT, ph = self._u_features(u)
-            k = np.maximum(x[:, 1] + x[:, 2] * dT + x[:, 5] * ph, 0.0)
-            out[:, 0] += self._gain(u) * k * self._multiplier(n, g, True)
+            out[:, 0] += self._gain(u) * self._coefficient(x, u) * self._multiplier(n, g, True)
         if self.noise.K_walk > 0:
             out[:, 1] += self.noise.K_walk * g.standard_normal(n)
         if self.noise.bias_walk > 0:
@@ -414,8 +418,7 @@ class ClutchRobustModel(StateSpaceModel):
         n = x.shape[0]
         Q = np.zeros((n, 3, 3))
         if u:
-            dT, ph = self._u_features(u)
-            inc = self._gain(u) * np.maximum(x[:, 1] + x[:, 2] * dT + x[:, 5] * ph, 0.0)
+            inc = self._gain(u) * self._coefficient(x, u)
             out[:, 0] += inc
             Q[:, 0, 0] = inc * inc * self._vm
         Q[:, 1, 1] = self.noise.bias_walk ** 2

@@ -41,12 +41,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import gammaln
+from scipy.special import gammaln, logsumexp
 
 from wearfilter.estimation import resampling
 from wearfilter.estimation.filter_base import Filter, StepInfo, _as_u, _as_y
 from wearfilter.estimation.kalman_core import DEFAULT_GATE, check_gate
-from wearfilter.estimation.particle import STATIC_METHODS, liu_west_move
+from wearfilter.estimation.particle import STATIC_METHODS, _regularise
 from wearfilter.estimation.particle_belief import weighted_quantiles
 from wearfilter.estimation.ssm import Inputs, StateSpaceModel
 from wearfilter.util import (
@@ -251,9 +251,8 @@ class RaoBlackwellParticleFilter(Filter):
         x[:, lin] += gain * nu[:, None]
         P = b.P - gain[:, :, None] * Ph[:, None, :]
         P = 0.5 * (P + np.swapaxes(P, 1, 2))
-        lw_prev = np.log(w)
-        step_ll = float(_logsumexp(lw_prev + ll))
-        logw = lw_prev + ll
+        logw = np.log(w) + ll
+        step_ll = float(logsumexp(logw))
         nb = ConditionalGaussianBelief(x, P, logw - logw.max(), b.linear, b.state_names)
         ess = nb.ess
         if ess >= self.ess_threshold * self.n_particles:
@@ -262,20 +261,11 @@ class RaoBlackwellParticleFilter(Filter):
 
     def _resample(self, b: ConditionalGaussianBelief) -> ConditionalGaussianBelief:
         w = b.weights
-        idx = resampling.RESAMPLERS[self.resampler](w, rng=self.rng)
+        idx = resampling._resample_unchecked(w, self.resampler, self.rng)
         x, P = b.x[idx], b.P[idx]
-        st = self._static
-        if self.static == "liu-west" and st:
-            th = b.x[:, st]
-            mean = w @ th
-            d = th - mean
-            V = (d * w[:, None]).T @ d
-            keep = np.diag(V) > 0  # states constant over the cloud stay
-            if np.any(keep):
-                cols = [c for c, k in zip(st, keep) if k]
-                sub = V[np.ix_(keep, keep)]
-                x[:, cols] = liu_west_move(x[:, cols], mean[keep], sub, self.shrinkage,
-                                           rng=self.rng)
+        if self.static is not None and self._static:  # the particle filter's Liu-West move
+            _regularise(x, b.x, w, np.asarray(self._static), self.rng, self.static,
+                        self.shrinkage, 0.0)
         n = x.shape[0]
         return ConditionalGaussianBelief(x, P, np.zeros(n), b.linear, b.state_names)
 
@@ -293,8 +283,3 @@ def _psd_factor(P: np.ndarray) -> np.ndarray:
     except np.linalg.LinAlgError:
         w, V = np.linalg.eigh(0.5 * (P + np.swapaxes(P, 1, 2)))
         return V * np.sqrt(np.maximum(w, 0.0))[:, None, :]
-
-
-def _logsumexp(a: np.ndarray) -> float:
-    m = float(np.max(a))
-    return m + math.log(float(np.sum(np.exp(a - m))))

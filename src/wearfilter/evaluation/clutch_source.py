@@ -320,10 +320,10 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
     ``run_seed(seed, 2**31 - 1)`` (never one of the study's units) and run to their end;
     each unit's running-in time constant a random effect (``random_run_in``), with
     ``"run_in_spread"``: form -> the predictive sd of a new unit's ``log run_in``
-    (:func:`~wearfilter.estimation.learn_run_in_spread`) and ``"projection"``
+    (``LearnedNoise.run_in_spread``) and ``"projection"``
     (:class:`ProjectionError`).
     Cached per process (a worker learns once per study and source)."""
-    from wearfilter.estimation import ClutchRobustModel, learn_noise, learn_run_in_spread
+    from wearfilter.estimation import ClutchRobustModel, learn_noise
 
     n_units = check_int("training_units", n_units, 1)
     key = (json.dumps(clean_key(source.key_dict()), sort_keys=True), int(seed), n_units)
@@ -341,9 +341,7 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
         learned = {name: learn_noise(models, temperature_dependent=td, running_in=ri,
                                      random_run_in=ri and many)
                    for name, (td, ri) in ROBUST_FORMS.items()}
-        learned["run_in_spread"] = {
-            name: (learn_run_in_spread(models, learned[name].noise, temperature_dependent=td)[0]
-                   if ri and many else 0.0) for name, (td, ri) in ROBUST_FORMS.items()}
+        learned["run_in_spread"] = {name: learned[name].run_in_spread for name in ROBUST_FORMS}
         learned["projection"] = projection_error(cases, models)
         _LEARNED[key] = learned
     return _LEARNED[key]
@@ -464,12 +462,6 @@ def fit_projection_error(log_k, errors, units) -> ProjectionError:
             if score > best_score + 1e-9:
                 best, best_score = h, score
     return ProjectionError(tuple(lk.tolist()), tuple(er.tolist()), float(best))
-
-
-def projection_error_sd(cases, models) -> float:
-    """Root-mean-square log error [-] of the calibrated projection on a training fleet
-    over all its prediction points (:attr:`ProjectionError.pooled`)."""
-    return projection_error(cases, models).pooled
 
 
 def clean_key(d):
