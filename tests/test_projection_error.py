@@ -1,32 +1,39 @@
 """The history-length-dependent error of the calibrated usage projection
-(:class:`wearfilter.evaluation.clutch_source.ProjectionError`)."""
+(:class:`wearfilter.evaluation.projection.ProjectionError`) and its use in the clutch
+forecasts' future usage."""
 
 import math
 
 import numpy as np
 import pytest
 
-from wearfilter.evaluation.clutch_source import ProjectionError, fit_projection_error
+from wearfilter.evaluation.projection import ProjectionError, fit_projection_error
 
 
-def _points(sd_of_log_k, n_units=6, seed=0):
+def _points(sd_of_log_k, n_units=6, seed=0, bias=0.0):
     rng = np.random.default_rng(seed)
     lk, er, un = [], [], []
     for u in range(n_units):
         for f in (0.2, 0.4, 0.6, 0.8, 0.9):
             x = math.log(f * rng.uniform(900.0, 1500.0))
             lk.append(x)
-            er.append(sd_of_log_k(x) * rng.standard_normal())
+            er.append(bias + sd_of_log_k(x) * rng.standard_normal())
             un.append(u)
     return np.array(lk), np.array(er), np.array(un)
 
 
 def test_constant_errors_give_one_sd():
     """Errors of one sd at every history length: the leave-one-unit-out score picks the
-    constant model (infinite bandwidth) and sd(k) is the pooled root-mean-square."""
-    lk, er, un = _points(lambda x: 0.04)
+    constant model (infinite bandwidth) and sd(k) is the pooled root-mean-square; over
+    seeds, a bias-corrected form may win by chance, but never with a mean further than 3
+    standard errors (0.04 / sqrt(30)) from 0."""
+    for seed in range(1, 8):
+        pe = fit_projection_error(*_points(lambda x: 0.04, seed=seed))
+        assert abs(pe.mean(500)) < 3 * 0.04 / math.sqrt(30)
+    lk, er, un = _points(lambda x: 0.04, seed=2)
     pe = fit_projection_error(lk, er, un)
-    assert math.isinf(pe.bandwidth)
+    assert math.isinf(pe.bandwidth) and not pe.biased
+    assert pe.mean(150) == 0.0
     rms = float(np.sqrt(np.mean(er ** 2)))
     assert pe.pooled == pytest.approx(rms)
     assert pe.sd(150) == pytest.approx(rms) and pe.sd(1200) == pytest.approx(rms)
@@ -53,3 +60,43 @@ def test_empty_and_bad_input():
         fit_projection_error([1.0, 2.0], [0.1], [0, 1])
     with pytest.raises(ValueError, match="finite"):
         fit_projection_error([1.0, np.nan], [0.1, 0.2], [0, 1])
+
+
+def test_a_bias_the_fleet_shares_is_corrected():
+    """Errors of mean 0.05 and sd 0.01 in every unit: the bias-corrected form is chosen, its
+    mean is within 4 standard errors (0.01 / sqrt(n), n = 60) of 0.05 and its sd within a
+    factor 1.6 of 0.01 (the zero-mean form would give an sd of 0.051 and no shift)."""
+    lk, er, un = _points(lambda x: 0.01, n_units=12, bias=0.05)
+    pe = fit_projection_error(lk, er, un)
+    assert pe.biased
+    for k in (200, 600, 1200):
+        assert abs(pe.mean(k) - 0.05) < 4 * 0.01 / math.sqrt(er.size)
+        assert 0.01 / 1.6 < pe.sd(k) < 0.01 * 1.6
+    # a bias of one unit only is not the fleet's: the zero-mean form stays
+    lk, er, un = _points(lambda x: 0.02, n_units=8, seed=3)
+    er = np.where(un == 0, er + 0.08, er)
+    assert not fit_projection_error(lk, er, un).biased
+
+
+def test_future_usage_applies_the_learned_bias():
+    """The clutch forecast's future load-distance is scaled by exp(projection_mean): with the
+    same generator the scenarios' sliding distances are exactly 1.1 x those without."""
+    from wearfilter.estimation import ClutchRobustModel
+    from wearfilter.evaluation import ClutchSource
+    from wearfilter.world import World, preset
+
+    P = preset("bench")
+    src = ClutchSource(n_runs=1, preset="bench", n_engagements=300,
+                       world=World.named("realistic", usage=P.missions))
+    case = src.case(0, seed=5, fractions=(0.5,))
+    model = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
+                                       command=P.command, wear_limit=src.wear_limit)
+    k = case.steps[0]
+    base = {"calibrate_projection": True, "projection_sd": 0.03, "usage_scenarios": 3}
+    a = case.future_usage(model, k, None, np.random.default_rng(1), base)
+    b = case.future_usage(model, k, None, np.random.default_rng(1),
+                          {**base, "projection_mean": math.log(1.1)})
+    for sa, sb in zip(a.scenarios, b.scenarios):
+        np.testing.assert_allclose(sb["sliding_distance"], 1.1 * sa["sliding_distance"],
+                                   rtol=1e-12)
+        np.testing.assert_array_equal(sb["temperature"], sa["temperature"])

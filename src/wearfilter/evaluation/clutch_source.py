@@ -41,7 +41,9 @@ import numpy as np
 import pandas as pd
 
 from wearfilter.evaluation.cases import Case, FilterProblem, Indicator
+from wearfilter.evaluation.projection import ProjectionError, fit_projection_error
 from wearfilter.evaluation.registry import ModelSet, register_model
+from wearfilter.prognostics.climate import SeasonalAmbient, daily_ambient, fit_climate
 from wearfilter.util import check_int, check_positive, run_seed
 from wearfilter.world import (
     EmpiricalUsage,
@@ -209,7 +211,9 @@ class ClutchCase(Case):
     def future_usage(self, model, k: int, x_mean, rng, settings: Mapping):
         """The run's planned future engagements after ``k`` observed ones (see Overview);
         with ``settings["calibrate_projection"]`` the projected conditions are corrected by
-        :meth:`projection_calibration`."""
+        :meth:`projection_calibration`, the load-distance further by the factor
+        ``exp(settings["projection_mean"])`` (the learned bias of the projection, default 0)
+        and, per usage scenario, a log-normal factor of sd ``settings["projection_sd"]``."""
         from wearfilter.clutch import cool_down
         from wearfilter.prognostics import UsageScenarios
 
@@ -221,9 +225,16 @@ class ClutchCase(Case):
         fix = (self.projection_calibration(model, k) if settings.get("calibrate_projection")
                else None)
         spread = float(settings.get("projection_sd", 0.0))
+        shift = float(settings.get("projection_mean", 0.0))
+        if fix is not None and shift:
+            fix = (fix[0] * math.exp(shift), fix[1])
         if "world" in self.run.truth and self.run.truth["world"].get("usage"):
             # the forecaster never sees the usage distribution: it learns it from the past
-            prof = EmpiricalUsage(e.iloc[:k])
+            # (and, given the fleet's climate, the season of its history and what follows)
+            climate = settings.get("climate")
+            prof = EmpiricalUsage(e.iloc[:k], ambient=None if climate is None else
+                                  SeasonalAmbient(climate, tuple(daily_ambient(
+                                      e["idle_time"].iloc[:k], e["ambient_temp"].iloc[:k]))))
         elif prof.kind != "random" and prof.idle_jitter == 0:
             return _corrected(model.future_inputs(prof, self.horizon, x_mean, start=k,
                                                   start_temp=t0), fix)
@@ -320,8 +331,9 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
     ``run_seed(seed, 2**31 - 1)`` (never one of the study's units) and run to their end;
     each unit's running-in time constant a random effect (``random_run_in``), with
     ``"run_in_spread"``: form -> the predictive sd of a new unit's ``log run_in``
-    (``LearnedNoise.run_in_spread``) and ``"projection"``
-    (:class:`ProjectionError`).
+    (``LearnedNoise.run_in_spread``), ``"projection"`` (:class:`ProjectionError`) and
+    ``"climate"`` (:class:`~wearfilter.prognostics.climate.SeasonalClimate` of the units'
+    daily ambient, None if no unit has 4 operating days).
     Cached per process (a worker learns once per study and source)."""
     from wearfilter.estimation import ClutchRobustModel, learn_noise
 
@@ -343,69 +355,16 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
                    for name, (td, ri) in ROBUST_FORMS.items()}
         learned["run_in_spread"] = {name: learned[name].run_in_spread for name in ROBUST_FORMS}
         learned["projection"] = projection_error(cases, models)
+        days = [daily_ambient(c.run.engagements["idle_time"], c.run.engagements["ambient_temp"])
+                for c in cases]
+        days = [d for d in days if d.size >= 4]  # a season needs a few days at least
+        learned["climate"] = fit_climate(days) if days else None
         _LEARNED[key] = learned
     return _LEARNED[key]
 
 
 #: the prediction points (fractions of life) of the projection backtest on the training fleet
 PROJECTION_FRACTIONS = (0.2, 0.4, 0.6, 0.8, 0.9)
-#: candidate bandwidths [log engagements] of :class:`ProjectionError` (inf: one constant sd)
-PROJECTION_BANDWIDTHS = (0.15, 0.25, 0.4, 0.7, math.inf)
-
-
-@dataclass(frozen=True)
-class ProjectionError:
-    """The error of the calibrated projection of the future Archard load-distance, learned
-    by a backtest on a training fleet, as a function of the history length ``k``.
-
-    At each backtest prediction point ``j`` (``k_j`` engagements seen) the log error ``e_j``
-    of the projected against the measured future load-distance is known; the sd at ``k`` is
-    the kernel-weighted root-mean-square
-
-    .. math:: sd(k) = \\sqrt{\\sum_j w_j e_j^2 / \\sum_j w_j}, \\qquad
-              w_j = \\exp(-\\tfrac12 ((\\log k - \\log k_j) / h)^2),
-
-    with the bandwidth ``h`` chosen among :data:`PROJECTION_BANDWIDTHS` by the
-    leave-one-unit-out Gaussian log score of the errors (``h = inf``: one sd for every
-    ``k``, the choice when the errors do not depend on the history length).
-
-    Attributes
-    ----------
-    log_k : tuple of float
-        ``log k_j`` [log engagements].
-    errors : tuple of float
-        ``e_j`` [-].
-    bandwidth : float
-        ``h`` [log engagements].
-    """
-
-    log_k: tuple = ()
-    errors: tuple = ()
-    bandwidth: float = math.inf
-
-    @property
-    def pooled(self) -> float:
-        """The root-mean-square error over all prediction points [-]."""
-        e = np.asarray(self.errors, dtype=float)
-        return float(np.sqrt(np.mean(e * e))) if e.size else 0.0
-
-    def sd(self, k: int) -> float:
-        """The sd [-] of the log error after ``k`` >= 1 observed engagements."""
-        return _kernel_rms(np.asarray(self.log_k), np.asarray(self.errors),
-                           math.log(max(int(k), 1)), self.bandwidth)
-
-
-def _kernel_rms(log_k: np.ndarray, e: np.ndarray, at: float, h: float) -> float:
-    if e.size == 0:
-        return 0.0
-    if math.isinf(h):
-        return float(np.sqrt(np.mean(e * e)))
-    w = np.exp(-0.5 * np.square((at - log_k) / h))
-    if w.sum() <= 1e-300:  # far from every training point: the nearest one's
-        w = (np.abs(at - log_k) == np.abs(at - log_k).min()).astype(float)
-    return float(np.sqrt(w @ (e * e) / w.sum()))
-
-
 def projection_error(cases, models) -> ProjectionError:
     """The :class:`ProjectionError` of the calibrated projection on a training fleet: at
     each prediction point of each case, the run's actual future schedule is projected
@@ -440,30 +399,6 @@ def projection_error(cases, models) -> ProjectionError:
     return fit_projection_error(log_k, errs, unit)
 
 
-def fit_projection_error(log_k, errors, units) -> ProjectionError:
-    """A :class:`ProjectionError` from backtest points: ``log_k`` [log engagements] and log
-    ``errors`` [-] of the points, ``units`` the training unit of each (the bandwidth is
-    chosen by the leave-one-unit-out Gaussian log score)."""
-    lk, er, un = (np.asarray(v, dtype=float).ravel() for v in (log_k, errors, units))
-    if not lk.size == er.size == un.size:
-        raise ValueError(f"log_k, errors and units have {lk.size}, {er.size} and {un.size} "
-                         "entries: expected the same number")
-    if not (np.isfinite(lk).all() and np.isfinite(er).all()):
-        raise ValueError("log_k and errors must be finite")
-    best, best_score = math.inf, -math.inf
-    if np.unique(un).size > 1:
-        for h in PROJECTION_BANDWIDTHS:  # leave-one-unit-out Gaussian log score
-            score = 0.0
-            for v in np.unique(un):
-                out, keep = un == v, un != v
-                sd = np.array([max(_kernel_rms(lk[keep], er[keep], x, h), 1e-6)
-                               for x in lk[out]])
-                score += float(np.sum(-np.log(sd) - 0.5 * np.square(er[out] / sd)))
-            if score > best_score + 1e-9:
-                best, best_score = h, score
-    return ProjectionError(tuple(lk.tolist()), tuple(er.tolist()), float(best))
-
-
 def clean_key(d):
     """``d`` with every value JSON-serialisable (repr of the rest), for cache keys."""
     if isinstance(d, dict):
@@ -480,7 +415,10 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
     K random walk, K(T), running-in, sensor bias random walk, thermal growth) in the forms of
     :data:`ROBUST_FORMS`, each with the noise learned from a training fleet
     (:func:`training_fleet_noise`), averaged by marginal likelihood; the particle filter
-    uses a Student-t likelihood (``settings["robust_df"]``, default 4) for the outliers."""
+    uses a Student-t likelihood (``settings["robust_df"]``, default 4) for the outliers.
+    With ``settings["seasonal_usage"]`` (default False) the future days' ambient follows the
+    training fleet's seasonal climate at the unit's inferred season
+    (:mod:`wearfilter.prognostics.climate`) instead of repeating the observed days'."""
     from wearfilter.estimation import ClutchRobustModel
 
     if case.origin is None:
@@ -490,6 +428,8 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
     if key not in case._cache:
         learned = training_fleet_noise(case.origin, case.study_seed, n_train)
         case._cache[("projection", n_train)] = learned["projection"]
+        case._cache[("climate", n_train)] = (learned["climate"]
+                                             if settings.get("seasonal_usage") else None)
         P = preset(case.preset)
         base = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
                                           command=P.command, wear_limit=case.wear_limit)
@@ -507,16 +447,19 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
     probs = []
     for name, (model, learned, _) in case._cache[key].items():
         proj = case._cache[("projection", n_train)]
+        climate = case._cache[("climate", n_train)]
 
-        def future(k, belief, rng, model=model, proj=proj):
+        def future(k, belief, rng, model=model, proj=proj, climate=climate):
             return case.future_usage(
                 model, k, belief.mean, rng,
-                {"calibrate_projection": True, "projection_sd": proj.sd(k), **settings})
+                {"calibrate_projection": True, "projection_sd": proj.sd(k),
+                 "projection_mean": proj.mean(k), "climate": climate, **settings})
 
         diag = {f"{name}_{k}": v for k, v in learned.noise.as_dict().items()
                 if k in ("K_walk", "bias_walk", "stroke_sd")}
         diag["projection_sd"] = proj.pooled
         diag["projection_bandwidth"] = proj.bandwidth
+        diag["projection_biased"] = float(proj.biased)
         probs.append(FilterProblem(
             model=model, measurements=np.asarray(model.measurements),
             inputs=model.inputs.to_dict("records"), future=future,

@@ -185,10 +185,16 @@ class EmpiricalUsage:
         ``ambient_temp`` [K].
     day_break : float [s]
         Idle time that separates two operating days.
+    ambient : object, optional
+        The future's ambient temperatures: anything with ``draw(n_days, rng)`` returning
+        ``n_days`` daily values [K] (e.g. a
+        :class:`~wearfilter.prognostics.climate.SeasonalAmbient`, which turns the seasons);
+        each drawn day's engagements get its value.  None: the drawn days keep their own.
     """
 
     history: pd.DataFrame
     day_break: float = 6 * 3600.0
+    ambient: object = None
 
     kind = "empirical"
 
@@ -219,6 +225,9 @@ class EmpiricalUsage:
             for j in g.integers(0, len(days), size=k):
                 out.append(days[j])
                 total += len(days[j])
+        if self.ambient is not None:  # the seasons turn: each future day its own ambient
+            amb = self.ambient.draw(len(out), g)
+            out = [np.column_stack([d[:, :2], np.full(len(d), a)]) for d, a in zip(out, amb)]
         t = np.vstack(out)[:n]
         return pd.DataFrame({"rpm": t[:, 0], "idle_time": t[:, 1], "ambient_temp": t[:, 2]})
 
