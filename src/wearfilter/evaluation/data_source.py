@@ -36,6 +36,7 @@ The recommended import is::
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import warnings
@@ -102,8 +103,10 @@ class DataSource:
     forecast_step : float, optional
         Time step of the filter forecasts [T] (default the median reading interval, at least
         a 25th of the latest reading time).
-    process_noise : {"mle", "none"}
-        Filter noise by type-II maximum likelihood on the training units, or none.
+    process_noise : {"mle", "gaussian", "none"}
+        Filter noise by type-II maximum likelihood on the training units (``mle``: the
+        Gaussian random walks or the level-jump form, whichever has the better Akaike
+        criterion; ``gaussian``: the random walks only), or none.
     covariance : {"sample", "moments"}
         Prior covariance estimator.
     shape : float, optional
@@ -152,7 +155,7 @@ class DataSource:
 
     def __post_init__(self) -> None:
         self._set_data()
-        check_choice("process_noise", self.process_noise, ("mle", "none"))
+        check_choice("process_noise", self.process_noise, ("mle", "gaussian", "none"))
         check_choice("covariance", self.covariance, ("sample", "moments"))
         if not 0.0 <= check_finite("pf_noise_floor", self.pf_noise_floor) < 10.0:
             raise ValueError(f"pf_noise_floor = {self.pf_noise_floor!r} is invalid: expected "
@@ -382,8 +385,6 @@ def fleet_problem(case: UnitCase, settings: Mapping, filter_kind: str) -> Filter
     fleet's residual sd (a likelihood narrower than the scatter of the paths about their
     fitted lines degenerates the particle cloud; the Kalman filters are exact and unfloored).
     """
-    from wearfilter.fleet import FilterNoise
-
     identity = case.prior.transform.kind == "identity"
     meas = "transformed" if filter_kind == "kf" or identity else "original"
     noise = case.noise(meas)
@@ -391,7 +392,7 @@ def fleet_problem(case: UnitCase, settings: Mapping, filter_kind: str) -> Filter
         ref = case.prior.noise_std if meas == "transformed" else case.prior.measurement_std
         floor = case.pf_noise_floor * ref
         if noise.measurement_std < floor:
-            noise = FilterNoise(noise.level_noise, noise.rate_noise, floor, noise.measurement)
+            noise = dataclasses.replace(noise, measurement_std=floor)
     model = fleet_model(case.prior, noise, threshold=case.threshold)
     obs = case.prior.transform.forward(case.y) if meas == "transformed" else case.y
     dt = np.diff(np.r_[0.0, case.tau])
@@ -403,7 +404,8 @@ def fleet_problem(case: UnitCase, settings: Mapping, filter_kind: str) -> Filter
         forecast={"horizon": case.n_steps, "interpolate": True, "time_step": step},
         filter_options={"static": "liu-west"},
         diagnostics={"level_noise": noise.level_noise, "rate_noise": noise.rate_noise,
-                     "measurement_std": noise.measurement_std})
+                     "measurement_std": noise.measurement_std, "jump_rate": noise.jump_rate,
+                     "jump_std": noise.jump_std})
 
 
 register_model("fleet", fleet_problem, "drift model of the leave-one-out fleet prior",

@@ -88,12 +88,16 @@ def _make_filter(kind: str, prob: FilterProblem, settings: Mapping, rng):
         ParticleFilter,
         UnscentedKalmanFilter,
     )
+    from wearfilter.estimation.jumps import JumpKalmanFilter, JumpParticleFilter, is_jump_model
 
     if kind == "pf":
         opts = {**prob.filter_options, **settings.get("filter_options", {})}
         if "shrinkage" in settings:
             opts["shrinkage"] = settings["shrinkage"]
         n = int(settings["n_particles"])
+        if is_jump_model(prob.model):  # level jumps: the locally optimal jump proposal
+            opts.pop("robust_df", None)
+            return JumpParticleFilter(prob.model, n_particles=n, rng=rng, **opts)
         if settings.get("rao_blackwell", True) and hasattr(prob.model, "rb_linear"):
             # a conditionally linear model: its linear states in closed form per particle
             from wearfilter.estimation import RaoBlackwellParticleFilter
@@ -101,6 +105,8 @@ def _make_filter(kind: str, prob: FilterProblem, settings: Mapping, rng):
             opts.pop("roughening_k", None)
             return RaoBlackwellParticleFilter(prob.model, n_particles=n, rng=rng, **opts)
         return ParticleFilter(prob.model, n_particles=n, rng=rng, **opts)
+    if kind == "kf" and is_jump_model(prob.model):
+        return JumpKalmanFilter(prob.model)  # Gaussian sum over jump / no jump (GPB1)
     return {"kf": KalmanFilter, "ekf": ExtendedKalmanFilter,
             "ukf": UnscentedKalmanFilter}[kind](prob.model)
 

@@ -143,8 +143,12 @@ class FoldPlan:
     forms : sequence of str
         Feature form of each covariate (default all ``"linear"``; see
         :mod:`wearfilter.fleet.covariates`).
-    process_noise : {"mle", "none"}
-        Filter noise by type-II maximum likelihood, or none.
+    process_noise : {"mle", "gaussian", "none"}
+        Filter noise by type-II maximum likelihood: ``mle`` chooses between the Gaussian
+        forms (random walks of level and rate) and the jump form (compound-Poisson level
+        jumps beside a Brownian level, :mod:`wearfilter.fleet.jumps`) by Akaike's criterion
+        on the training units; ``gaussian`` fits the Gaussian forms only; ``none``: no
+        process noise.
     n_groups : int
         Groups of the cross-fit (default 10).
     candidates : sequence of str
@@ -157,7 +161,8 @@ class FoldPlan:
                  process_noise: str = "mle", n_groups: int = 10, candidates=MODELS) -> None:
         self.model = check_choice("model", model, (*MODELS, "auto"))
         self.covariance = check_choice("covariance", covariance, ("sample", "moments"))
-        self.process_noise = check_choice("process_noise", process_noise, ("mle", "none"))
+        self.process_noise = check_choice("process_noise", process_noise,
+                                          ("mle", "gaussian", "none"))
         if shape is not None and model == "auto":
             raise ValueError(f"shape = {shape!r} is invalid with model='auto': expected None")
         self.names = tuple(covariates)
@@ -224,11 +229,12 @@ class FoldPlan:
         for meas in ("transformed", "original"):
             if meas == "original" and tr.kind == "identity":
                 g.noise[meas] = g.noise["transformed"]
-            elif self.process_noise == "mle":
+            elif self.process_noise != "none":
                 prev = self.groups[-1].noise.get(meas) if self.groups else None
-                if prev is not None and self.groups[-1].model != best:
-                    prev = None  # warm start only from the same path model
-                g.noise[meas] = fit_filter_noise(prior, noise_s, measurement=meas, start=prev)
+                if prev is not None and (self.groups[-1].model != best or prev.form == "jump"):
+                    prev = None  # warm start only from the same path model's Gaussian fit
+                g.noise[meas] = fit_filter_noise(prior, noise_s, measurement=meas, start=prev,
+                                                 jumps=self.process_noise == "mle")
             else:
                 g.noise[meas] = no_process_noise(prior, meas)
         return g

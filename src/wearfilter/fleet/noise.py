@@ -53,6 +53,11 @@ class FilterNoise:
     loglik_static : float
         The same with no process noise (measurement scale re-fitted): the gain
         ``loglik - loglik_static`` says how much the data support a drifting state.
+    jump_rate : float
+        :math:`\\lambda` [1/time unit] of the compound-Poisson level jumps
+        (:mod:`wearfilter.fleet.jumps`; 0: no jumps).
+    jump_std : float
+        :math:`\\sigma_j` [z], sd of a level jump.
     """
 
     level_noise: float
@@ -61,9 +66,11 @@ class FilterNoise:
     measurement: str = "transformed"
     loglik: float = float("nan")
     loglik_static: float = float("nan")
+    jump_rate: float = 0.0
+    jump_std: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("level_noise", "rate_noise"):
+        for name in ("level_noise", "rate_noise", "jump_rate", "jump_std"):
             v = check_finite(name, getattr(self, name))
             if v < 0:
                 raise ValueError(f"{name} = {v!r} is invalid: expected a finite number >= 0")
@@ -71,6 +78,22 @@ class FilterNoise:
         object.__setattr__(self, "measurement_std",
                            check_positive("measurement_std", self.measurement_std))
         check_choice("measurement", self.measurement, ("transformed", "original"))
+        if (self.jump_rate > 0) != (self.jump_std > 0):
+            raise ValueError(f"jump_rate = {self.jump_rate!r} and jump_std = "
+                             f"{self.jump_std!r} are invalid: expected both > 0 or both 0")
+
+    @property
+    def form(self) -> str:
+        """``"jump"``, ``"gaussian"`` (a random walk on level or rate) or ``"none"``."""
+        if self.jump_rate > 0:
+            return "jump"
+        return "gaussian" if (self.level_noise > 0 or self.rate_noise > 0) else "none"
+
+    @property
+    def n_params(self) -> int:
+        """Number of fitted scales (the measurement sd included), for Akaike's criterion."""
+        return 1 + sum(v > 0 for v in (self.level_noise, self.rate_noise, self.jump_rate,
+                                       self.jump_std))
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,6 +194,7 @@ def fit_filter_noise(
     process_noise: bool = True,
     lr_critical: float = 2.71,
     start: FilterNoise | None = None,
+    jumps: bool = False,
 ) -> FilterNoise:
     """Type-II maximum-likelihood noise scales of the filter model over a fleet.
 
@@ -233,7 +257,29 @@ def fit_filter_noise(
     qr = obj.r_ref * math.exp(x[1]) if free[1] and x[1] > _LO_P + 1e-3 else 0.0
     s = obj.s_ref * math.exp(x[2])
     ll = float(_marginal(p, prior, ql, qr, s, measurement).sum()) + obj.jac
-    return FilterNoise(ql, qr, s, measurement, ll, ll_static)
+    out = FilterNoise(ql, qr, s, measurement, ll, ll_static)
+    if jumps and p.z.size:
+        out = _with_jumps(out, p, prior, obj)
+    return out
+
+
+def _with_jumps(gauss: FilterNoise, p: _Prepared, prior: FleetPrior,
+                obj: _Objective) -> FilterNoise:
+    """The jump form's ML fit, if its Akaike criterion beats the Gaussian form's."""
+    from wearfilter.fleet.jumps import fit_jump_noise
+
+    var_unit = p.dz2 if gauss.measurement == "original" else np.ones_like(p.z)
+    first = np.zeros(p.t.size, dtype=bool)
+    first[p.starts[:-1]] = True
+    gaps = np.diff(p.t)[~first[1:]]
+    dt_ref = float(np.median(gaps)) if gaps.size else 1.0
+    lam, sj, ql, s, ll = fit_jump_noise(p.t, p.z, var_unit, p.starts, prior.mean, prior.cov,
+                                        obj.s_ref, dt_ref, obj.l_ref, gauss.level_noise)
+    jump = FilterNoise(ql, 0.0, s, gauss.measurement, ll + obj.jac, gauss.loglik_static,
+                       lam, sj)
+    if jump.loglik - jump.n_params > gauss.loglik - gauss.n_params:
+        return jump
+    return gauss
 
 
 _LO_P, _HI_P = math.log(1e-4), math.log(1e2)

@@ -23,12 +23,18 @@ from wearfilter.estimation import (
     check_cov,
     input_dt,
 )
+from wearfilter.estimation.growth import _drift_paths
+from wearfilter.estimation.jumps import step_jumps
+from wearfilter.estimation.ssm import _noise_factor
+from wearfilter.fleet.jumps import jump_step
 from wearfilter.fleet.noise import FilterNoise, no_process_noise
 from wearfilter.fleet.priors import FleetPrior
 from wearfilter.fleet.transforms import _VALUE_CAP, Transform
 from wearfilter.util import (
+    as_generator,
     check_choice,
     check_finite,
+    check_nonnegative,
     check_positive,
 )
 
@@ -37,7 +43,44 @@ __all__ = ['FleetDriftModel', 'TransformedDriftModel', 'fleet_model']
 # --------------------------------------------------------------------------------------------
 # state-space models built from the prior
 # --------------------------------------------------------------------------------------------
-class FleetDriftModel(LinearDriftModel):
+class _LevelJumps:
+    """Compound-Poisson jumps of the level (state 0) for the fleet models
+    (:mod:`wearfilter.fleet.jumps`, :mod:`wearfilter.estimation.jumps`)."""
+
+    jump_state = 0
+
+    def _set_jumps(self, jump_rate: float, jump_std: float) -> None:
+        self.jump_rate = check_nonnegative("jump_rate", jump_rate, "1/time unit")
+        self.jump_std = check_nonnegative("jump_std", jump_std, "z")
+        if (self.jump_rate > 0) != (self.jump_std > 0):
+            raise ValueError(f"jump_rate = {jump_rate!r} and jump_std = {jump_std!r} are "
+                             "invalid: expected both > 0 or both 0")
+
+    def jump_step(self, u: Inputs = None) -> tuple[float, float]:
+        """``(p, v1)`` of the step ``u["dt"]``: probability of a jump, variance of one
+        [z^2] (:func:`wearfilter.fleet.jumps.jump_step`)."""
+        p, v1 = jump_step(self.jump_rate, self.jump_std, input_dt(u))
+        return float(p), float(v1)
+
+    def _jump_var(self, u: Inputs) -> float:
+        p, v1 = self.jump_step(u)
+        return p * v1  # = jump_rate dt jump_std^2
+
+    def _diffuse(self, x: np.ndarray, Q: np.ndarray, u: Inputs, rng) -> np.ndarray:
+        x = self._states(x)
+        eps = as_generator(rng).standard_normal(x.shape)
+        return np.asarray(self.transition_mean(x, u), dtype=float) + eps @ _noise_factor(
+            Q, 2).T
+
+    def _add_jumps(self, out: np.ndarray, inputs, g: np.random.Generator) -> np.ndarray:
+        if self.jump_rate > 0 and len(inputs):
+            dt = np.array([input_dt(u) for u in inputs], dtype=float)[:, None]
+            p, v1 = jump_step(self.jump_rate, self.jump_std, dt)
+            out[:, :, 0] += np.cumsum(step_jumps(out.shape[1], p, v1, g), axis=0)
+        return out
+
+
+class FleetDriftModel(_LevelJumps, LinearDriftModel):
     """:class:`~wearfilter.estimation.LinearDriftModel` with a full (correlated) prior covariance.
 
     State :math:`x = [z, r]` (level [L], rate [L/T]); the dynamics, noise and measurement
@@ -51,12 +94,20 @@ class FleetDriftModel(LinearDriftModel):
         Prior means [L], [L/T].
     cov0 : (2, 2) array_like
         Prior covariance of (level, rate) at ``t = 0``.
+    jump_rate, jump_std : float
+        Compound-Poisson level jumps (default none): rate [1/T] and sd [L]
+        (:mod:`wearfilter.fleet.jumps`).  ``Q`` stays the diffusion's (the jump filters of
+        :mod:`wearfilter.estimation.jumps` add the jumps), ``process_cov`` adds the
+        moment-matched jump variance (for the extended and unscented filters), and
+        ``transition`` and ``propagate`` draw the jumps.
     **kwargs
         ``level_noise``, ``rate_noise``, ``measurement_std``, ``threshold``, names and
         units, as for ``LinearDriftModel``.
     """
 
-    def __init__(self, level0: float, rate0: float, cov0: object, **kwargs) -> None:
+    def __init__(self, level0: float, rate0: float, cov0: object, *,
+                 jump_rate: float = 0.0, jump_std: float = 0.0, **kwargs) -> None:
+        self._set_jumps(jump_rate, jump_std)
         P0 = check_cov("cov0", cov0, 2)
         sd = np.sqrt(np.maximum(np.diag(P0), 0.0))
         super().__init__(level0, rate0, level0_std=float(sd[0]), rate0_std=float(sd[1]),
@@ -66,8 +117,44 @@ class FleetDriftModel(LinearDriftModel):
     def initial_belief(self) -> GaussianBelief:
         return self._fleet_belief0
 
+    def process_cov(self, x_mean: np.ndarray, u: Inputs = None) -> np.ndarray:
+        Q = self.Q(u)
+        if self.jump_rate > 0:
+            Q = Q.copy()
+            Q[0, 0] += self._jump_var(u)
+        return Q
 
-class TransformedDriftModel(StateSpaceModel):
+    def diffusion_cov(self, u: Inputs = None) -> np.ndarray:
+        """Covariance of the Gaussian part of the process noise (``Q``)."""
+        return self.Q(u)
+
+    def diffusion_transition(self, x: np.ndarray, u: Inputs = None, *, rng=None
+                             ) -> np.ndarray:
+        """The transition without the jump (the Gaussian part ``Q``)."""
+        return self._diffuse(x, self.Q(u), u, rng)
+
+    def transition(self, x: np.ndarray, u: Inputs = None, *, rng=None, eps=None
+                   ) -> np.ndarray:
+        if self.jump_rate == 0:
+            return super().transition(x, u, rng=rng, eps=eps)
+        g = as_generator(rng)
+        out = self.diffusion_transition(x, u, rng=g)
+        p, v1 = self.jump_step(u)
+        out[:, 0] += step_jumps(out.shape[0], p, v1, g)
+        return out
+
+    def propagate(self, x: np.ndarray, inputs, *, rng=None) -> np.ndarray:
+        """(n, 2) -> (T, n, 2): the drift's closed-form paths
+        (:meth:`LinearDriftModel.propagate`) plus the cumulated jumps."""
+        g = as_generator(rng)
+        return self._add_jumps(_drift_paths(self, self._states(x), inputs, g), inputs, g)
+
+    def level_gain(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
+        """:math:`\\partial y / \\partial z` = 1 per state row (n,)."""
+        return np.ones(np.asarray(x).shape[0])
+
+
+class TransformedDriftModel(_LevelJumps, StateSpaceModel):
     """Drifting transformed level measured in the original value unit (nonlinear).
 
     State :math:`x = [z, r]`, :math:`z = h(y)` the transformed level [z] and :math:`r` its
@@ -98,6 +185,11 @@ class TransformedDriftModel(StateSpaceModel):
         :math:`s` (> 0) [value unit].
     threshold : float, optional
         Failure level [value unit].
+    jump_rate, jump_std : float
+        Compound-Poisson jumps of :math:`z` (default none): rate [1/T] and sd [z]
+        (:mod:`wearfilter.fleet.jumps`); ``process_cov`` adds their moment-matched
+        variance, ``transition`` and ``propagate`` draw them, ``diffusion_transition``
+        leaves them out (:class:`~wearfilter.estimation.jumps.JumpParticleFilter`).
     """
 
     def __init__(
@@ -111,7 +203,10 @@ class TransformedDriftModel(StateSpaceModel):
         rate_noise: float = 0.0,
         measurement_std: float = 1.0,
         threshold: float | None = None,
+        jump_rate: float = 0.0,
+        jump_std: float = 0.0,
     ) -> None:
+        self._set_jumps(jump_rate, jump_std)
         if not isinstance(transform, Transform):
             raise TypeError(f"transform is a {type(transform).__name__}: expected a Transform")
         self.transform = transform
@@ -149,7 +244,35 @@ class TransformedDriftModel(StateSpaceModel):
         return np.asarray(x, dtype=float) @ self._dyn.F(u).T  # z += r dt
 
     def process_cov(self, x_mean: np.ndarray, u: Inputs = None) -> np.ndarray:
+        Q = self._dyn.Q(u)
+        if self.jump_rate > 0:
+            Q = Q.copy()
+            Q[0, 0] += self._jump_var(u)
+        return Q
+
+    def diffusion_cov(self, u: Inputs = None) -> np.ndarray:
+        """Covariance of the Gaussian part of the process noise (the drift's ``Q``)."""
         return self._dyn.Q(u)
+
+    def diffusion_transition(self, x: np.ndarray, u: Inputs = None, *, rng=None
+                             ) -> np.ndarray:
+        """The transition without the jump (the drift's Gaussian noise)."""
+        return self._diffuse(x, self._dyn.Q(u), u, rng)
+
+    def transition(self, x: np.ndarray, u: Inputs = None, *, rng=None, eps=None
+                   ) -> np.ndarray:
+        if self.jump_rate == 0:
+            return super().transition(x, u, rng=rng, eps=eps)
+        g = as_generator(rng)
+        out = self.diffusion_transition(x, u, rng=g)
+        p, v1 = self.jump_step(u)
+        out[:, 0] += step_jumps(out.shape[0], p, v1, g)
+        return out
+
+    def level_gain(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
+        """:math:`\\partial y / \\partial z = (h^{-1})'(z)` per state row (n,)."""
+        z = np.asarray(x, dtype=float)[:, 0]
+        return np.asarray(self.transform.inverse_derivative(z), dtype=float)
 
     def measure(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
         z = np.asarray(x, dtype=float)[:, :1]
@@ -178,7 +301,8 @@ class TransformedDriftModel(StateSpaceModel):
         if any(getattr(cls, k) is not getattr(TransformedDriftModel, k)
                for k in ("transition", "transition_mean", "process_cov")):
             return super().propagate(x, inputs, rng=rng)
-        return self._dyn.propagate(self._states(x), inputs, rng=rng)
+        g = as_generator(rng)
+        return self._add_jumps(self._dyn.propagate(self._states(x), inputs, rng=g), inputs, g)
 
 
 def fleet_model(
@@ -226,9 +350,11 @@ def fleet_model(
             level_noise=noise.level_noise, rate_noise=noise.rate_noise,
             measurement_std=noise.measurement_std,
             threshold=None if thr is None else prior.threshold_z(thr),
+            jump_rate=noise.jump_rate, jump_std=noise.jump_std,
         )
     return TransformedDriftModel(
         prior.transform, float(prior.mean[0]), float(prior.mean[1]), prior.cov,
         level_noise=noise.level_noise, rate_noise=noise.rate_noise,
         measurement_std=noise.measurement_std, threshold=thr,
+        jump_rate=noise.jump_rate, jump_std=noise.jump_std,
     )
