@@ -254,7 +254,8 @@ def _data_source(args: argparse.Namespace, data_path: Path):
     data = load_degradation_csv(data_path, threshold=args.threshold, covariates=covs,
                                 warn=False)
     return DataSource(data, threshold=args.threshold, model=args.model, covariates=tuple(covs),
-                      covariate_forms=forms, min_readings=args.min_readings)
+                      covariate_forms=forms, min_readings=args.min_readings,
+                      process_noise=args.process_noise)
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
@@ -456,6 +457,11 @@ def _add_study(sub) -> None:
     s.add_argument("--min-readings", type=_int(2), default=2, metavar="N",
                    help="with --data, units with fewer readings are left out (with a warning "
                    "naming them; default 2)")
+    s.add_argument("--process-noise", default="mle", choices=("mle", "jump", "none"),
+                   help="with --data, the filters' process noise by maximum likelihood on the "
+                   "training units: mle = random walks of level and rate (default); jump = "
+                   "those or rare level jumps beside a Brownian level, by Akaike's criterion; "
+                   "none = static paths")
     s.set_defaults(func=_cmd_study)
 
 

@@ -103,10 +103,10 @@ class DataSource:
     forecast_step : float, optional
         Time step of the filter forecasts [T] (default the median reading interval, at least
         a 25th of the latest reading time).
-    process_noise : {"mle", "gaussian", "none"}
+    process_noise : {"mle", "jump", "none"}
         Filter noise by type-II maximum likelihood on the training units (``mle``: the
-        Gaussian random walks or the level-jump form, whichever has the better Akaike
-        criterion; ``gaussian``: the random walks only), or none.
+        Gaussian random walks; ``jump``: those or the level-jump form of
+        :mod:`wearfilter.fleet.jumps`, whichever has the better Akaike criterion), or none.
     covariance : {"sample", "moments"}
         Prior covariance estimator.
     shape : float, optional
@@ -155,7 +155,7 @@ class DataSource:
 
     def __post_init__(self) -> None:
         self._set_data()
-        check_choice("process_noise", self.process_noise, ("mle", "gaussian", "none"))
+        check_choice("process_noise", self.process_noise, ("mle", "jump", "none"))
         check_choice("covariance", self.covariance, ("sample", "moments"))
         if not 0.0 <= check_finite("pf_noise_floor", self.pf_noise_floor) < 10.0:
             raise ValueError(f"pf_noise_floor = {self.pf_noise_floor!r} is invalid: expected "

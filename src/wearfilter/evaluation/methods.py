@@ -88,14 +88,19 @@ def _make_filter(kind: str, prob: FilterProblem, settings: Mapping, rng):
         ParticleFilter,
         UnscentedKalmanFilter,
     )
-    from wearfilter.estimation.jumps import JumpKalmanFilter, JumpParticleFilter, is_jump_model
+    from wearfilter.estimation.jumps import (
+        JumpKalmanFilter,
+        JumpParticleFilter,
+        adapted_level_model,
+        is_jump_model,
+    )
 
     if kind == "pf":
         opts = {**prob.filter_options, **settings.get("filter_options", {})}
         if "shrinkage" in settings:
             opts["shrinkage"] = settings["shrinkage"]
         n = int(settings["n_particles"])
-        if is_jump_model(prob.model):  # level jumps: the locally optimal jump proposal
+        if adapted_level_model(prob.model):  # the locally optimal level (and jump) proposal
             opts.pop("robust_df", None)
             return JumpParticleFilter(prob.model, n_particles=n, rng=rng, **opts)
         if settings.get("rao_blackwell", True) and hasattr(prob.model, "rb_linear"):

@@ -143,12 +143,12 @@ class FoldPlan:
     forms : sequence of str
         Feature form of each covariate (default all ``"linear"``; see
         :mod:`wearfilter.fleet.covariates`).
-    process_noise : {"mle", "gaussian", "none"}
-        Filter noise by type-II maximum likelihood: ``mle`` chooses between the Gaussian
-        forms (random walks of level and rate) and the jump form (compound-Poisson level
-        jumps beside a Brownian level, :mod:`wearfilter.fleet.jumps`) by Akaike's criterion
-        on the training units; ``gaussian`` fits the Gaussian forms only; ``none``: no
-        process noise.
+    process_noise : {"mle", "jump", "none"}
+        Filter noise by type-II maximum likelihood on the training units: ``mle`` the
+        Gaussian forms (random walks of level and rate); ``jump`` also the jump form
+        (compound-Poisson level jumps beside a Brownian level,
+        :mod:`wearfilter.fleet.jumps`), the form with the better Akaike criterion is kept;
+        ``none``: no process noise.
     n_groups : int
         Groups of the cross-fit (default 10).
     candidates : sequence of str
@@ -162,7 +162,7 @@ class FoldPlan:
         self.model = check_choice("model", model, (*MODELS, "auto"))
         self.covariance = check_choice("covariance", covariance, ("sample", "moments"))
         self.process_noise = check_choice("process_noise", process_noise,
-                                          ("mle", "gaussian", "none"))
+                                          ("mle", "jump", "none"))
         if shape is not None and model == "auto":
             raise ValueError(f"shape = {shape!r} is invalid with model='auto': expected None")
         self.names = tuple(covariates)
@@ -234,7 +234,7 @@ class FoldPlan:
                 if prev is not None and (self.groups[-1].model != best or prev.form == "jump"):
                     prev = None  # warm start only from the same path model's Gaussian fit
                 g.noise[meas] = fit_filter_noise(prior, noise_s, measurement=meas, start=prev,
-                                                 jumps=self.process_noise == "mle")
+                                                 jumps=self.process_noise == "jump")
             else:
                 g.noise[meas] = no_process_noise(prior, meas)
         return g

@@ -58,6 +58,8 @@ class FilterNoise:
         (:mod:`wearfilter.fleet.jumps`; 0: no jumps).
     jump_std : float
         :math:`\\sigma_j` [z], sd of a level jump.
+    jump_mean : float
+        :math:`\\mu_j` [z], mean of a level jump (the level noise is compensated: mean 0).
     """
 
     level_noise: float
@@ -68,6 +70,7 @@ class FilterNoise:
     loglik_static: float = float("nan")
     jump_rate: float = 0.0
     jump_std: float = 0.0
+    jump_mean: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("level_noise", "rate_noise", "jump_rate", "jump_std"):
@@ -81,6 +84,11 @@ class FilterNoise:
         if (self.jump_rate > 0) != (self.jump_std > 0):
             raise ValueError(f"jump_rate = {self.jump_rate!r} and jump_std = "
                              f"{self.jump_std!r} are invalid: expected both > 0 or both 0")
+        mj = check_finite("jump_mean", self.jump_mean)
+        if mj != 0 and self.jump_rate == 0:
+            raise ValueError(f"jump_mean = {mj!r} is invalid without jumps (jump_rate = 0): "
+                             "expected 0")
+        object.__setattr__(self, "jump_mean", mj)
 
     @property
     def form(self) -> str:
@@ -92,8 +100,8 @@ class FilterNoise:
     @property
     def n_params(self) -> int:
         """Number of fitted scales (the measurement sd included), for Akaike's criterion."""
-        return 1 + sum(v > 0 for v in (self.level_noise, self.rate_noise, self.jump_rate,
-                                       self.jump_std))
+        return 1 + sum(v != 0 for v in (self.level_noise, self.rate_noise, self.jump_rate,
+                                        self.jump_std, self.jump_mean))
 
 
 @dataclass(frozen=True, eq=False)
@@ -273,10 +281,11 @@ def _with_jumps(gauss: FilterNoise, p: _Prepared, prior: FleetPrior,
     first[p.starts[:-1]] = True
     gaps = np.diff(p.t)[~first[1:]]
     dt_ref = float(np.median(gaps)) if gaps.size else 1.0
-    lam, sj, ql, s, ll = fit_jump_noise(p.t, p.z, var_unit, p.starts, prior.mean, prior.cov,
-                                        obj.s_ref, dt_ref, obj.l_ref, gauss.level_noise)
+    lam, sj, mj, ql, s, ll = fit_jump_noise(p.t, p.z, var_unit, p.starts, prior.mean,
+                                            prior.cov, obj.s_ref, dt_ref, obj.l_ref,
+                                            gauss.level_noise)
     jump = FilterNoise(ql, 0.0, s, gauss.measurement, ll + obj.jac, gauss.loglik_static,
-                       lam, sj)
+                       lam, sj, mj)
     if jump.loglik - jump.n_params > gauss.loglik - gauss.n_params:
         return jump
     return gauss

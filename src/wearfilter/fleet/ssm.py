@@ -49,22 +49,27 @@ class _LevelJumps:
 
     jump_state = 0
 
-    def _set_jumps(self, jump_rate: float, jump_std: float) -> None:
+    def _set_jumps(self, jump_rate: float, jump_std: float, jump_mean: float = 0.0) -> None:
         self.jump_rate = check_nonnegative("jump_rate", jump_rate, "1/time unit")
         self.jump_std = check_nonnegative("jump_std", jump_std, "z")
+        self.jump_mean = check_finite("jump_mean", jump_mean, "z")
         if (self.jump_rate > 0) != (self.jump_std > 0):
             raise ValueError(f"jump_rate = {jump_rate!r} and jump_std = {jump_std!r} are "
                              "invalid: expected both > 0 or both 0")
+        if self.jump_mean != 0 and self.jump_rate == 0:
+            raise ValueError(f"jump_mean = {jump_mean!r} is invalid without jumps "
+                             "(jump_rate = 0): expected 0")
 
-    def jump_step(self, u: Inputs = None) -> tuple[float, float]:
-        """``(p, v1)`` of the step ``u["dt"]``: probability of a jump, variance of one
-        [z^2] (:func:`wearfilter.fleet.jumps.jump_step`)."""
-        p, v1 = jump_step(self.jump_rate, self.jump_std, input_dt(u))
-        return float(p), float(v1)
+    def jump_step(self, u: Inputs = None) -> tuple[float, float, float]:
+        """``(p, m1, v1)`` of the step ``u["dt"]``: probability of a jump, mean [z] and
+        variance [z^2] of one (:func:`wearfilter.fleet.jumps.jump_step`); the level noise is
+        compensated (``bJ - p m1``, mean 0)."""
+        p, m1, v1 = jump_step(self.jump_rate, self.jump_std, input_dt(u), self.jump_mean)
+        return float(p), float(m1), float(v1)
 
     def _jump_var(self, u: Inputs) -> float:
-        p, v1 = self.jump_step(u)
-        return p * v1  # = jump_rate dt jump_std^2
+        p, m1, v1 = self.jump_step(u)
+        return p * v1 + p * (1.0 - p) * m1 * m1  # variance of b J - p m1
 
     def _diffuse(self, x: np.ndarray, Q: np.ndarray, u: Inputs, rng) -> np.ndarray:
         x = self._states(x)
@@ -75,8 +80,8 @@ class _LevelJumps:
     def _add_jumps(self, out: np.ndarray, inputs, g: np.random.Generator) -> np.ndarray:
         if self.jump_rate > 0 and len(inputs):
             dt = np.array([input_dt(u) for u in inputs], dtype=float)[:, None]
-            p, v1 = jump_step(self.jump_rate, self.jump_std, dt)
-            out[:, :, 0] += np.cumsum(step_jumps(out.shape[1], p, v1, g), axis=0)
+            p, m1, v1 = jump_step(self.jump_rate, self.jump_std, dt, self.jump_mean)
+            out[:, :, 0] += np.cumsum(step_jumps(out.shape[1], p, v1, g, m1), axis=0)
         return out
 
 
@@ -94,8 +99,8 @@ class FleetDriftModel(_LevelJumps, LinearDriftModel):
         Prior means [L], [L/T].
     cov0 : (2, 2) array_like
         Prior covariance of (level, rate) at ``t = 0``.
-    jump_rate, jump_std : float
-        Compound-Poisson level jumps (default none): rate [1/T] and sd [L]
+    jump_rate, jump_std, jump_mean : float
+        Compound-Poisson level jumps (default none): rate [1/T], sd and mean [L]
         (:mod:`wearfilter.fleet.jumps`).  ``Q`` stays the diffusion's (the jump filters of
         :mod:`wearfilter.estimation.jumps` add the jumps), ``process_cov`` adds the
         moment-matched jump variance (for the extended and unscented filters), and
@@ -106,8 +111,9 @@ class FleetDriftModel(_LevelJumps, LinearDriftModel):
     """
 
     def __init__(self, level0: float, rate0: float, cov0: object, *,
-                 jump_rate: float = 0.0, jump_std: float = 0.0, **kwargs) -> None:
-        self._set_jumps(jump_rate, jump_std)
+                 jump_rate: float = 0.0, jump_std: float = 0.0, jump_mean: float = 0.0,
+                 **kwargs) -> None:
+        self._set_jumps(jump_rate, jump_std, jump_mean)
         P0 = check_cov("cov0", cov0, 2)
         sd = np.sqrt(np.maximum(np.diag(P0), 0.0))
         super().__init__(level0, rate0, level0_std=float(sd[0]), rate0_std=float(sd[1]),
@@ -139,8 +145,8 @@ class FleetDriftModel(_LevelJumps, LinearDriftModel):
             return super().transition(x, u, rng=rng, eps=eps)
         g = as_generator(rng)
         out = self.diffusion_transition(x, u, rng=g)
-        p, v1 = self.jump_step(u)
-        out[:, 0] += step_jumps(out.shape[0], p, v1, g)
+        p, m1, v1 = self.jump_step(u)
+        out[:, 0] += step_jumps(out.shape[0], p, v1, g, m1)
         return out
 
     def propagate(self, x: np.ndarray, inputs, *, rng=None) -> np.ndarray:
@@ -185,8 +191,8 @@ class TransformedDriftModel(_LevelJumps, StateSpaceModel):
         :math:`s` (> 0) [value unit].
     threshold : float, optional
         Failure level [value unit].
-    jump_rate, jump_std : float
-        Compound-Poisson jumps of :math:`z` (default none): rate [1/T] and sd [z]
+    jump_rate, jump_std, jump_mean : float
+        Compound-Poisson jumps of :math:`z` (default none): rate [1/T], sd and mean [z]
         (:mod:`wearfilter.fleet.jumps`); ``process_cov`` adds their moment-matched
         variance, ``transition`` and ``propagate`` draw them, ``diffusion_transition``
         leaves them out (:class:`~wearfilter.estimation.jumps.JumpParticleFilter`).
@@ -205,8 +211,9 @@ class TransformedDriftModel(_LevelJumps, StateSpaceModel):
         threshold: float | None = None,
         jump_rate: float = 0.0,
         jump_std: float = 0.0,
+        jump_mean: float = 0.0,
     ) -> None:
-        self._set_jumps(jump_rate, jump_std)
+        self._set_jumps(jump_rate, jump_std, jump_mean)
         if not isinstance(transform, Transform):
             raise TypeError(f"transform is a {type(transform).__name__}: expected a Transform")
         self.transform = transform
@@ -265,8 +272,8 @@ class TransformedDriftModel(_LevelJumps, StateSpaceModel):
             return super().transition(x, u, rng=rng, eps=eps)
         g = as_generator(rng)
         out = self.diffusion_transition(x, u, rng=g)
-        p, v1 = self.jump_step(u)
-        out[:, 0] += step_jumps(out.shape[0], p, v1, g)
+        p, m1, v1 = self.jump_step(u)
+        out[:, 0] += step_jumps(out.shape[0], p, v1, g, m1)
         return out
 
     def level_gain(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
@@ -350,11 +357,11 @@ def fleet_model(
             level_noise=noise.level_noise, rate_noise=noise.rate_noise,
             measurement_std=noise.measurement_std,
             threshold=None if thr is None else prior.threshold_z(thr),
-            jump_rate=noise.jump_rate, jump_std=noise.jump_std,
+            jump_rate=noise.jump_rate, jump_std=noise.jump_std, jump_mean=noise.jump_mean,
         )
     return TransformedDriftModel(
         prior.transform, float(prior.mean[0]), float(prior.mean[1]), prior.cov,
         level_noise=noise.level_noise, rate_noise=noise.rate_noise,
         measurement_std=noise.measurement_std, threshold=thr,
-        jump_rate=noise.jump_rate, jump_std=noise.jump_std,
+        jump_rate=noise.jump_rate, jump_std=noise.jump_std, jump_mean=noise.jump_mean,
     )
