@@ -22,7 +22,9 @@ reading for censored units; :func:`wearfilter.evaluation.run_study` on a
 :class:`~wearfilter.evaluation.DataSource` with ``model="auto"``)
     ``kf``            Kalman filter on the transformed measurements (level + rate, random-walk
                       noise fitted by type-II ML on the training units);
-    ``ukf/pf``        the same dynamics measured in the original unit (nonlinear);
+    ``ukf/pf``        the same dynamics measured in the original unit (nonlinear; the PF
+                      draws the level noise from its posterior at each reading,
+                      :class:`~wearfilter.estimation.jumps.JumpParticleFilter`);
     ``baseline``      conjugate random-coefficient update (Gebraeel), first-passage RUL;
     ``similarity``    trajectory matching against the other units' fitted paths;
     ``mixed_effects`` ML random-coefficient fit, Bayesian update, first-passage RUL.
