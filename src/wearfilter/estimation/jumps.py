@@ -40,7 +40,12 @@ import numpy as np
 
 from wearfilter.estimation.filter_base import StepInfo
 from wearfilter.estimation.kalman import KalmanFilter
-from wearfilter.estimation.kalman_core import gate_rejects, kf_update_raw, observed_part
+from wearfilter.estimation.kalman_core import (
+    DEFAULT_GATE,
+    gate_rejects,
+    kf_update_raw,
+    observed_part,
+)
 from wearfilter.estimation.particle import ParticleFilter, _cached, pf_resample
 from wearfilter.estimation.particle_belief import ParticleBelief
 
@@ -106,7 +111,7 @@ class JumpKalmanFilter(KalmanFilter):
         sd :math:`\\sqrt{S + v_1}`: a reading farther than that is treated as missing.
     """
 
-    def __init__(self, model, *, gate: float | None = 8.0) -> None:
+    def __init__(self, model, *, gate: float | None = DEFAULT_GATE) -> None:
         _check_jump_model(model, "JumpKalmanFilter")
         super().__init__(model, gate=gate)
         self._fixed = None  # the jump mixture runs on the raw steps
