@@ -5,7 +5,8 @@ Clutch (one seeded life, forecast from mid-life): the filter-based forecast
 Archard process under the planned usage until every path crosses the limit) with 2,000 and
 10,000 samples, the share of its time spent in the model's ``propagate``, and the DXS
 forecast of the paper (``dxs_rul_distribution`` on the Monte Carlo mean wear).  Target: under
-20 ms for 2,000 samples.
+20 ms for 2,000 samples (one thread, the default; the same forecast with two threads is
+printed too: the numbers do not depend on the thread count).
 
 Light models (2,000 paths from the prior): ``LinearDriftModel`` (ProgPy runs it through the
 adapter ``as_progpy_model``, as ``time_progpy_forecast`` does) and ProgPy's own
@@ -73,6 +74,16 @@ def main() -> None:
     print(f"target < 20 ms for 2,000 samples: {'met' if t_all < 0.02 else 'NOT met'}: fastest "
           f"of 5 runs {t_all * 1e3:.1f} ms, {t_prop * 1e3:.1f} ms of them in "
           f"{type(model).__name__}.propagate ({t_cpu * 1e3:.1f} ms of process CPU time)")
+    from wearfilter.estimation import wear_paths
+
+    old = wear_paths.set_threads(2)  # the same numbers, the blocks of paths on two threads
+    try:
+        t2, _, c2 = _time_in_propagate(model, lambda: forecast_rul(
+            belief, model, fut, n_samples=2000, horizon=4000, rng=1))
+    finally:
+        wear_paths.set_threads(old)
+    print(f"the same with wear_paths.set_threads(2): fastest of 5 runs {t2 * 1e3:.1f} ms "
+          f"({c2 * 1e3:.1f} ms of process CPU time), {t2 / t_all:.2f} x the time of one thread")
     try:
         from wearfilter.interop import progpy as wp
     except ImportError as exc:

@@ -308,54 +308,6 @@ def _numpy_propagate(m, x, us, g):
     return np.cumsum(dh, axis=0) + x[None, :, 0]
 
 
-@pytest.mark.parametrize("K_noise, hot", [(0.0, False), (0.0, True), (1e-6, False)])
-def test_compiled_propagation_is_the_numpy_evaluation(monkeypatch, K_noise, hot):
-    """The compiled forecast propagation draws the same normals in the same order as numpy
-    (numba's implementation of the generator's algorithm) and sums in numpy's order, in
-    blocks of steps: its paths equal the numpy evaluation bit for bit, and the generator
-    ends in the same state.  Hot engagements (500-600 K) also draw the temperature error
-    (the oxidative term is no longer negligible)."""
-    from wearfilter.estimation.wear_paths import fill_standard_normal
-
-    m = ClutchWearModel(K_noise=K_noise)
-    g0 = np.random.default_rng(3)
-    n, T = 3000, 90
-    x = np.column_stack([g0.uniform(0.0, 1e-3, n), g0.lognormal(np.log(2e-4), 0.2, n)])
-    temps = g0.uniform(500.0, 600.0, T) if hot else g0.uniform(320.0, 420.0, T)
-    us = [dict(U, load=float(w), temperature=float(t))
-          for w, t in zip(g0.uniform(1e4, 3e4, T), temps)]
-    import wearfilter.estimation.clutch_model as cm
-
-    blocks, real = [], cm.wear_paths
-    monkeypatch.setattr(cm, "wear_paths", lambda *a: blocks.append(real(*a)))
-    a, b = np.random.default_rng(11), np.random.default_rng(11)
-    p = m.propagate(x, us, rng=a)
-    assert len(blocks) == 1  # the compiled path ran (one call for all steps)
-    np.testing.assert_array_equal(p[:, :, 0], _numpy_propagate(m, x, us, b))
-    assert a.random() == b.random()
-    if K_noise == 0:
-        np.testing.assert_array_equal(p[:, :, 1], np.broadcast_to(x[:, 1], (T, n)))
-    z = fill_standard_normal(np.random.default_rng(5), np.empty((7, 13)))
-    np.testing.assert_array_equal(z, np.random.default_rng(5).standard_normal((7, 13)))
-
-
-@pytest.mark.parametrize("hot", [False, True])
-def test_compiled_propagation_with_another_bit_generator(hot):
-    """A generator on another bit generator (MT19937: not drawn inline, numba's
-    implementation) gives the numpy evaluation too, bit for bit, and the same end state."""
-    m = ClutchWearModel()
-    g0 = np.random.default_rng(4)
-    n, T = 500, 30
-    x = np.column_stack([np.zeros(n), g0.lognormal(np.log(2e-4), 0.2, n)])
-    us = [dict(U, temperature=float(t))
-          for t in g0.uniform(500.0, 600.0, T) if hot] or [U] * T
-    a = np.random.Generator(np.random.MT19937(8))
-    b = np.random.Generator(np.random.MT19937(8))
-    np.testing.assert_array_equal(m.propagate(x, us, rng=a)[:, :, 0],
-                                  _numpy_propagate(m, x, us, b))
-    assert a.random() == b.random()
-
-
 def test_oxidation_check_is_the_median_rule():
     """The shortcut of the negligible-oxidation check (the median of K lies between its
     minimum and maximum) decides as the median rule itself, near the boundary as well."""

@@ -37,8 +37,7 @@ from wearfilter.estimation.clutch_parts import (
 from wearfilter.estimation.ssm import Inputs, StateSpaceModel
 from wearfilter.estimation.wear_paths import (
     normal_form,
-    restore_source,
-    scatter_source,
+    substream_key,
     wear_paths,
 )
 from wearfilter.util import RNGLike, as_generator, check_int, check_nonnegative, check_positive
@@ -346,10 +345,11 @@ class ClutchWearModel(ClutchKalmanView, StateSpaceModel):
         ``kcol`` (n,) unless it is empty), compiled; False (nothing drawn) when the
         engagement laws are not the ones it handles.
 
-        The same draws, in the same order, and the same arithmetic as
-        ``cumsum(increments(K, us, measured_inputs=False))``: the temperature error (when
-        drawn) first, then the scatter, normal or log-normal, as
-        :meth:`wearfilter.wear.UncertainParameter.sample` draws it.
+        The law and the arithmetic of ``cumsum(increments(K, us, measured_inputs=False))``:
+        the temperature error (when drawn) from ``g`` first, then the scatter, normal or
+        log-normal (as :meth:`wearfilter.wear.UncertainParameter.sample` forms it), from the
+        per-block substreams of :func:`~wearfilter.estimation.wear_paths.wear_paths` keyed by
+        one draw of ``g``: the same seed gives the same paths, whatever the number of threads.
         """
         law = self._scatter_law
         if law is None or not set(self._eng) <= {"temp_error", "load_error",
@@ -368,10 +368,8 @@ class ClutchWearModel(ClutchKalmanView, StateSpaceModel):
         kox = np.empty((0, 0)) if kox is None else np.ascontiguousarray(kox, dtype=float)
         kcol = np.ascontiguousarray(kcol, dtype=float)
         wear0 = np.ascontiguousarray(wear0, dtype=float)
-        src = scatter_source(g)  # a PCG64 generator's stream is drawn inline
-        wear_paths(src, law[0] == "lognorm", law[1], law[2], law[3], np.atleast_2d(K), gain,
-                   kox, wear0, np.zeros(n), kcol, out)
-        restore_source(g, src)
+        wear_paths(substream_key(g), law[0] == "lognorm", law[1], law[2], law[3],
+                   np.atleast_2d(K), gain, kox, wear0, kcol, out)
         return True
 
     def _oxidation_negligible(self, cond, K) -> bool:
@@ -412,8 +410,9 @@ class ClutchWearModel(ClutchKalmanView, StateSpaceModel):
         table), so no sensor errors are sampled (``measured_inputs=False``); the physical
         engagement scatter and the uncertainty of K (the spread of the cloud) remain.  The
         draws and the running sum are compiled
-        (:mod:`wearfilter.estimation.wear_paths`): the numbers of the vectorised numpy
-        evaluation, bit for bit.
+        (:mod:`wearfilter.estimation.wear_paths`): the law of the vectorised numpy
+        evaluation, the scatter drawn from deterministic per-block substreams (shared out
+        over threads; the numbers depend only on the seed).
         """
         x = self._states(x)
         us = inputs if hasattr(inputs, "as_array") else list(inputs)  # (forecast steps)

@@ -13,13 +13,13 @@ draws and its cumulative sum run here, compiled:
   three times faster;
 * :func:`wear_paths` -- ``wear_t = wear_0 + sum_{i <= t} (K + K_ox,i) g_i s_i`` for every
   path in one pass over the steps, drawing the engagement scatter ``s`` (normal or
-  log-normal) as it goes (the draws, the increments and the running sum of
-  ``numpy.cumsum`` along the steps, bit for bit, without any (T, n) array);
-* :func:`scatter_source` / :func:`restore_source` -- what :func:`wear_paths` draws from: a
-  PCG64 generator's state, whose stream (numpy's PCG64 step and standard normal ziggurat,
-  inlined with the state in registers) is drawn about a third faster than through the
-  generator, and the generator advanced to the state reached; any other bit generator is
-  drawn through numba's implementation;
+  log-normal) as it goes (the running sum sequential along the steps, as ``numpy.cumsum``,
+  without any (T, n) array).  The standard normals come from deterministic substreams, one
+  per block of :data:`PATHS_PER_STREAM` paths: numpy's PCG64 step and standard normal
+  ziggurat (inlined, the state in registers) on a stream seeded from a key
+  (:func:`substream_key`, one draw of the caller's generator) and the block number, so the
+  blocks can be shared out over threads (:func:`set_threads`) and the numbers still depend
+  only on the seed;
 * :func:`normal_form` -- ``(kind, shape, loc, scale)`` of a frozen normal or log-normal
   ``scipy.stats`` law, the form in which :class:`wearfilter.wear.UncertainParameter`
   draws them (``loc + scale z`` or ``loc + scale exp(shape z)``).
@@ -32,12 +32,13 @@ The recommended import is::
 from __future__ import annotations
 
 import math
+import threading
 
 import numba
 import numpy as np
 from llvmlite import ir
 from numba.core import types
-from numba.extending import intrinsic, overload
+from numba.extending import intrinsic
 from numba.np.random._constants import (
     fi_double,
     ki_double,
@@ -46,8 +47,8 @@ from numba.np.random._constants import (
     ziggurat_nor_r,
 )
 
-__all__ = ["fill_standard_normal", "wear_paths", "normal_form", "scatter_source",
-           "restore_source"]
+__all__ = ["fill_standard_normal", "wear_paths", "normal_form", "substream_key",
+           "set_threads", "get_threads", "PATHS_PER_STREAM"]
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
@@ -56,7 +57,6 @@ _JIT = dict(cache=True, nogil=True, error_model="numpy")
 # --------------------------------------------------------------------------------------------
 #: the 128-bit multiplier of numpy's PCG64 (PCG_DEFAULT_MULTIPLIER_128)
 _PCG_MULT = (2549297995355413924 << 64) + 4865540595714422341
-_MASK64 = (1 << 64) - 1
 _U1, _U8, _U11, _U58, _U63 = (np.uint64(v) for v in (1, 8, 11, 58, 63))
 _U_FF, _U_M52 = np.uint64(0xFF), np.uint64(0x000FFFFFFFFFFFFF)
 
@@ -108,9 +108,9 @@ def _pcg_normal(hi, lo, ih, il):
         r >>= _U8
         sign = r & _U1
         rabs = (r >> _U1) & _U_M52
-        x = rabs * wi_double[idx]
-        if sign:
-            x = -x
+        # the sign as a factor of +-1 (exact), not a branch: a random branch mispredicts
+        # half of the time, and this one cost as much as the rest of the draw
+        x = rabs * wi_double[idx] * (1.0 - 2.0 * np.float64(sign))
         if rabs < ki_double[idx]:
             return x, hi, lo
         if idx == 0:  # the tail beyond ziggurat_nor_r
@@ -129,64 +129,50 @@ def _pcg_normal(hi, lo, ih, il):
                 return x, hi, lo
 
 
-def _draw(src, hi, lo, ih, il):  # pragma: no cover - compiled only (see the overload)
-    raise NotImplementedError
+# --------------------------------------------------------------------------------------------
+# deterministic substreams: one PCG64 stream per block of paths
+# --------------------------------------------------------------------------------------------
+#: paths per random substream: block ``b`` holds the paths ``[b P, (b + 1) P)``
+PATHS_PER_STREAM = 64
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1, _MIX2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
+_U27, _U30, _U31 = np.uint64(27), np.uint64(30), np.uint64(31)
+_U0 = np.uint64(0)
 
 
-@overload(_draw, inline="always")
-def _draw_impl(src, hi, lo, ih, il):
-    """A standard normal from ``src``: a PCG64 state array (inlined stream, the state in
-    ``hi, lo``) or any numpy Generator (numba's implementation, through its bit generator)."""
-    if isinstance(src, types.Array):
-        return lambda src, hi, lo, ih, il: _pcg_normal(hi, lo, ih, il)
-    return lambda src, hi, lo, ih, il: (src.standard_normal(), hi, lo)
+@numba.njit(inline="always")
+def _splitmix64(x):
+    """Output number ``x / golden`` of SplitMix64 (Steele, Lea and Flood 2014): the
+    finaliser of the state ``x`` (a multiple of the golden-ratio increment past the seed)."""
+    z = (x ^ (x >> _U30)) * _MIX1
+    z = (z ^ (z >> _U27)) * _MIX2
+    return z ^ (z >> _U31)
 
 
-def _state(src, i):  # pragma: no cover - compiled only
-    raise NotImplementedError
+@numba.njit(inline="always")
+def _substream(key, b):
+    """PCG64 state ``(hi, lo, inc_hi, inc_lo)`` of substream ``b`` of ``key``: seeded as
+    numpy seeds a PCG64 (``pcg_setseq_128_srandom_r``: state 0, increment ``2 seq + 1``, one
+    step, add the initial state, one step) with ``initstate = (w0, w1)`` and ``initseq = (w2,
+    w3)``, the outputs ``4 b .. 4 b + 3`` of SplitMix64 seeded with ``key``.  Distinct
+    blocks get distinct increments, i.e. distinct PCG streams."""
+    x = key + np.uint64(4 * b) * _GOLDEN
+    w0 = _splitmix64(x + _GOLDEN)
+    w1 = _splitmix64(x + np.uint64(2) * _GOLDEN)
+    w2 = _splitmix64(x + np.uint64(3) * _GOLDEN)
+    w3 = _splitmix64(x + np.uint64(4) * _GOLDEN)
+    ih, il = (w2 << _U1) | (w3 >> _U63), (w3 << _U1) | _U1
+    hi, lo = _pcg_step(_U0, _U0, ih, il)  # state 0: one step gives the increment
+    lo2 = lo + w1
+    hi = hi + w0 + (np.uint64(1) if lo2 < lo else _U0)
+    hi, lo = _pcg_step(hi, lo2, ih, il)
+    return hi, lo, ih, il
 
 
-@overload(_state, inline="always")
-def _state_impl(src, i):
-    if isinstance(src, types.Array):
-        return lambda src, i: src[i]
-    return lambda src, i: np.uint64(0)
-
-
-def _set_state(src, hi, lo):  # pragma: no cover - compiled only
-    raise NotImplementedError
-
-
-@overload(_set_state, inline="always")
-def _set_state_impl(src, hi, lo):
-    if isinstance(src, types.Array):
-        def impl(src, hi, lo):
-            src[0] = hi
-            src[1] = lo
-        return impl
-    return lambda src, hi, lo: None
-
-
-def scatter_source(rng: np.random.Generator):
-    """What :func:`wear_paths` draws from: the state ``[state_hi, state_lo, inc_hi, inc_lo]``
-    (uint64) of a PCG64 generator (drawn inline, faster), else the generator itself.  Give
-    the result back to :func:`restore_source` after the draws."""
-    bg = rng.bit_generator
-    if type(bg) is not np.random.PCG64:
-        return rng
-    s = bg.state["state"]
-    a, b = int(s["state"]), int(s["inc"])
-    return np.array([a >> 64, a & _MASK64, b >> 64, b & _MASK64], dtype=np.uint64)
-
-
-def restore_source(rng: np.random.Generator, src) -> None:
-    """Advance ``rng`` to the state reached by the draws from ``scatter_source(rng)``."""
-    if src is rng:
-        return
-    bg = rng.bit_generator
-    st = bg.state
-    st["state"]["state"] = (int(src[0]) << 64) | int(src[1])
-    bg.state = st
+def substream_key(rng: np.random.Generator) -> np.uint64:
+    """The key of the substreams of one :func:`wear_paths` call: one 64-bit draw of ``rng``
+    (any bit generator), which advances it by that draw only."""
+    return rng.integers(0, 2**64, dtype=np.uint64)
 
 
 @numba.njit(**_JIT)
@@ -204,23 +190,143 @@ def fill_standard_normal(rng: np.random.Generator, out: np.ndarray) -> np.ndarra
     return out
 
 
-@numba.njit(**_JIT)
-def wear_paths(src, lognormal, shape, loc, scale, K, gain, kox, wear0, cum, kcol, out):
-    """Draw the engagement scatter and advance the wear paths over a block of steps, in one
-    pass: ``out[t, j, 0] = (cum_j + sum_{i <= t} dh_ij) + wear0_j`` with
-    ``dh_ij = (K_ij + kox_ij) g_i s_ij`` (no ``kox``: ``K_ij g_i s_ij``) and the scatter
-    ``s_ij = loc + scale z_ij`` (normal) or ``loc + scale exp(shape z_ij)`` (log-normal),
-    ``z_ij`` the generator's standard normals drawn step by step, path by path.
+# --------------------------------------------------------------------------------------------
+# exp of a block of values, vectorisable (no library call): at most 1 ulp from math.exp
+# --------------------------------------------------------------------------------------------
+_LOG2E = 1.4426950408889634
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10  # fdlibm's split
+_ROUND = 6755399441055744.0  # 1.5 * 2**52: x + _ROUND rounds x to an integer in its low bits
+_U1023, _U52 = np.uint64(1023), np.uint64(52)
+#: Taylor coefficients 1 / k! (k = 2 .. 13): the remainder is below 5e-18 on |r| <= ln(2) / 2
+_C = tuple(1.0 / math.factorial(k) for k in range(2, 14))
+_C2, _C3, _C4, _C5, _C6, _C7, _C8, _C9, _C10, _C11, _C12, _C13 = _C
+#: largest |x| of the polynomial path (2**k stays a normal number); beyond it math.exp
+EXP_SAFE = 700.0
 
-    The same numbers as ``rng.standard_normal((T, n))`` turned into the scatter with numpy
-    (``z * shape``, ``exp``, ``* scale``, ``+ loc``) and summed as ``numpy.cumsum(axis=0)``,
-    bit for bit, and the generator ends in the same state; no (T, n) array is formed.
+
+@numba.njit(inline="always")
+def _exp_block(x, m, scale_bits, w):
+    """``x[:m] = exp(x[:m])`` in place, the loops vectorisable: ``exp(x) = 2**k exp(r)`` with
+    ``k`` the integer nearest ``x / ln 2`` and ``r = x - k ln 2`` (Cody-Waite, fdlibm's split
+    of ln 2), ``exp(r)`` by its Taylor polynomial of degree 13 and ``2**k`` assembled in the
+    exponent bits (``scale_bits``, a uint64 view of ``w``); at most 1 ulp from ``math.exp``
+    (measured over 2e6 points per decade up to 700).  Values beyond :data:`EXP_SAFE` go to
+    ``math.exp``."""
+    big = False
+    for i in range(m):
+        xi = x[i]
+        big |= math.fabs(xi) > EXP_SAFE
+        w[i] = xi * _LOG2E + _ROUND
+    if big:
+        for i in range(m):
+            x[i] = math.exp(x[i])
+        return
+    for i in range(m):
+        kd = w[i] - _ROUND
+        r = (x[i] - kd * _LN2_HI) - kd * _LN2_LO
+        q = _C13 * r + _C12
+        q = q * r + _C11
+        q = q * r + _C10
+        q = q * r + _C9
+        q = q * r + _C8
+        q = q * r + _C7
+        q = q * r + _C6
+        q = q * r + _C5
+        q = q * r + _C4
+        q = q * r + _C3
+        q = q * r + _C2
+        q = q * r + 1.0
+        x[i] = q * r + 1.0
+    for i in range(m):
+        scale_bits[i] = (scale_bits[i] + _U1023) << _U52  # the low bits of w hold k
+    for i in range(m):
+        x[i] = x[i] * w[i]
+
+
+@numba.njit(**_JIT)
+def _wear_blocks(key, b0, b1, lognormal, shape, loc, scale, K, gain, kox, wear0, kcol, out):
+    """:func:`wear_paths` for the path blocks ``b0 .. b1 - 1`` (compiled, no GIL)."""
+    T, n = out.shape[0], out.shape[1]
+    per_step_k = K.shape[0] > 1
+    has_ox = kox.shape[0] > 0
+    per_path_ox = has_ox and kox.shape[1] > 1
+    write_k = kcol.shape[0] > 0
+    P = PATHS_PER_STREAM
+    cum, z, w, inc = np.empty(P), np.empty(P), np.empty(P), np.empty(P)
+    bits = w.view(np.uint64)
+    for b in range(b0, b1):
+        hi, lo, ih, il = _substream(key, b)
+        j0 = b * P
+        m = min(n - j0, P)
+        cum[:] = 0.0
+        for t in range(T):  # steps outside, paths inside (the order of the draws)
+            for i in range(m):
+                z[i], hi, lo = _pcg_normal(hi, lo, ih, il)
+            if lognormal:
+                for i in range(m):
+                    z[i] = z[i] * shape
+                _exp_block(z, m, bits, w)
+            kt = t if per_step_k else 0
+            gt = gain[t]
+            if not has_ox:  # the increment per unit scatter, branches outside the loops
+                for i in range(m):
+                    inc[i] = K[kt, j0 + i] * gt
+            elif per_path_ox:
+                for i in range(m):
+                    inc[i] = (K[kt, j0 + i] + kox[t, j0 + i]) * gt
+            else:
+                ko = kox[t, 0]
+                for i in range(m):
+                    inc[i] = (K[kt, j0 + i] + ko) * gt
+            for i in range(m):
+                c = cum[i] + inc[i] * (z[i] * scale + loc)
+                cum[i] = c
+                out[t, j0 + i, 0] = c + wear0[j0 + i]
+            if write_k:
+                for i in range(m):
+                    out[t, j0 + i, 1] = kcol[j0 + i]
+
+
+#: path-steps (steps x paths) of a call below which :func:`wear_paths` uses one thread
+MIN_THREADED_WORK = 1 << 16
+#: threads of :func:`wear_paths` (see :func:`set_threads`); one by default
+_threads = [1]
+
+
+def set_threads(n: int) -> int:
+    """Set the number of threads of :func:`wear_paths` (at least 1); return the previous
+    one.  The numbers drawn do not depend on it.  The default is one: on a machine whose
+    cores are busy with other work, the threads of a call wait for each other (the 2,000-path
+    clutch forecast took 2.4 times as long with two threads on two shared cores), and a
+    process pool already keeps the cores busy.  More threads pay on idle cores."""
+    old = _threads[0]
+    _threads[0] = max(1, int(n))
+    return old
+
+
+def get_threads() -> int:
+    """The number of threads of :func:`wear_paths` (see :func:`set_threads`)."""
+    return _threads[0]
+
+
+def wear_paths(key, lognormal, shape, loc, scale, K, gain, kox, wear0, kcol, out) -> None:
+    """Draw the engagement scatter and advance the wear paths over a block of steps, in one
+    pass: ``out[t, j, 0] = sum_{i <= t} dh_ij + wear0_j`` with ``dh_ij = (K_ij + kox_ij) g_i
+    s_ij`` (no ``kox``: ``K_ij g_i s_ij``) and the scatter ``s_ij = loc + scale z_ij``
+    (normal) or ``loc + scale exp(shape z_ij)`` (log-normal), ``z_ij`` standard normals.
+
+    Random numbers: the paths are taken in blocks of :data:`PATHS_PER_STREAM`; block ``b``
+    draws from its own PCG64 stream (:func:`_substream` of ``key`` and ``b``), step by step,
+    path by path within the block, with numpy's standard normal ziggurat (the algorithm of
+    ``Generator.standard_normal``).  The blocks are shared out over :func:`get_threads`
+    threads (calls of at least :data:`MIN_THREADED_WORK` path-steps); the numbers depend
+    only on ``key`` and the inputs, not on the number of threads.  The running sum of each
+    path is sequential over the steps (the order of ``numpy.cumsum``).
 
     Parameters
     ----------
-    src : numpy.random.Generator or (4,) uint64 ndarray
-        Random source (advanced by ``T n`` standard normals): a generator, or the PCG64
-        state of :func:`scatter_source` (updated in place; :func:`restore_source`).
+    key : numpy.uint64
+        Substream key (:func:`substream_key`).
     lognormal : bool
         Log-normal scatter (else normal).
     shape, loc, scale : float [-]
@@ -233,36 +339,37 @@ def wear_paths(src, lognormal, shape, loc, scale, K, gain, kox, wear0, cum, kcol
         Oxidative coefficients (empty: none).
     wear0 : (n,) ndarray [m]
         Wear at the start of each path.
-    cum : (n,) ndarray [m]
-        Wear gained before this block (zeros for the first); updated in place.
     kcol : (n,) or (0,) ndarray
         Written to ``out[t, j, 1]`` for every step (empty: column 1 is left alone).
     out : (T, n, d) ndarray
         Receives the wear in column 0.
     """
-    T, n = out.shape[0], out.shape[1]
-    per_step_k = K.shape[0] > 1
-    has_ox = kox.shape[0] > 0
-    per_path_ox = has_ox and kox.shape[1] > 1
-    write_k = kcol.shape[0] > 0
-    hi, lo, ih, il = _state(src, 0), _state(src, 1), _state(src, 2), _state(src, 3)
-    for t in range(T):  # steps outside, paths inside: the order of the draws and of cumsum
-        kt = t if per_step_k else 0
-        gt = gain[t]
-        for j in range(n):
-            s, hi, lo = _draw(src, hi, lo, ih, il)
-            if lognormal:
-                s = math.exp(s * shape)
-            s = s * scale + loc
-            if has_ox:
-                base = (K[kt, j] + kox[t, j if per_path_ox else 0]) * gt
-            else:
-                base = K[kt, j] * gt
-            cum[j] += base * s
-            out[t, j, 0] = cum[j] + wear0[j]
-            if write_k:
-                out[t, j, 1] = kcol[j]
-    _set_state(src, hi, lo)
+    key = np.uint64(key)
+    args = (bool(lognormal), float(shape), float(loc), float(scale), K, gain, kox, wear0,
+            kcol, out)
+    nb = -(-out.shape[1] // PATHS_PER_STREAM)
+    k = min(_threads[0], nb) if out.shape[0] * out.shape[1] >= MIN_THREADED_WORK else 1
+    if k <= 1:
+        _wear_blocks(key, 0, nb, *args)
+        return
+    cuts = [nb * i // k for i in range(k + 1)]
+    errors = []
+
+    def part(b0, b1):
+        try:
+            _wear_blocks(key, b0, b1, *args)
+        except BaseException as exc:  # re-raised in the calling thread
+            errors.append(exc)
+
+    workers = [threading.Thread(target=part, args=(cuts[i], cuts[i + 1]))
+               for i in range(1, k)]
+    for w in workers:
+        w.start()
+    part(cuts[0], cuts[1])
+    for w in workers:
+        w.join()
+    if errors:
+        raise errors[0]
 
 
 def normal_form(dist) -> tuple[str, float, float, float] | None:
