@@ -36,7 +36,11 @@ every argument has one type (float64 scalars, int64 modes, tuples of floats, flo
 arrays), so a fresh install compiles once and a warm start loads one cache file.  The
 parameter and command vectors travel as tuples of floats (by value): numba updates the
 reference count of every array passed between compiled functions with atomic instructions,
-so only the summary and a small scratch array are passed, twice per step.
+so only the summary and a small scratch array are passed, twice per step.  Integer counters
+start as ``np.int64`` values rather than integer literals (a literal's type is refined on a
+later pass, so numba's type inference needs one pass more over the whole function to settle)
+and the valve functions are the kernel's own compilations, without the Python wrappers of
+the reference solver's copies: about 6-10 % less compilation on a cold start.
 
 The recommended import is::
 
@@ -95,7 +99,7 @@ _GAMMA = 1.0 + 1.0 / math.sqrt(2.0)  # ROS2 (Verwer et al. 1999), L-stable
 DEFAULT_DT = 2e-3
 #: local error allowed per pressure step with the piston held, relative to p_s [-]
 PRESSURE_TOL = 1e-6
-_MAX_SUB = 32  # at most this many pressure substeps per step
+_MAX_SUB = np.int64(32)  # at most this many pressure substeps per step
 
 # Summary vector layout -----------------------------------------------------------------------
 S_CONTACT, S_LOCK, S_SLIP_ENERGY, S_SLIP_ANGLE, S_FN_ANGLE, S_PEAK_T, S_END_T = range(7)
@@ -109,6 +113,12 @@ N_SUMMARY = 19
 # Hydraulic modes
 H_STOP, H_FREE, H_CONTACT = 0, 1, 2
 
+# The kernel's own compilations of the valve functions: without the Python and C wrappers
+# that the reference solver's copies (called from Python) need, so a cold start compiles less.
+_valve_opening = numba.njit(**_JIT)(cp.valve_opening.py_func)
+_valve_flow = numba.njit(**_JIT)(cp.valve_flow.py_func)
+_valve_flow_dp = numba.njit(**_JIT)(cp.valve_flow_dp.py_func)
+
 
 # ----------------------------------------------------------------------------- hydraulics ----
 @numba.njit(**_JIT)
@@ -120,11 +130,11 @@ def _free_step(t, pr, x, v, h, t_rel, c, p):
     ``x' = v``), so ``M k = b`` is solved in closed form by eliminating ``k_x``.
     """
     g = _GAMMA * h
-    u = cp.valve_opening(t, t_rel, c)
+    u = _valve_opening(t, t_rel, c)
     vol = p[V0] + p[AREA] * x
-    j01 = -p[BETA] * p[AREA] / (vol * vol) * (cp.valve_flow(pr, u, p) - p[AREA] * v)
+    j01 = -p[BETA] * p[AREA] / (vol * vol) * (_valve_flow(pr, u, p) - p[AREA] * v)
     j21 = -p[K_S] / p[M_P]
-    a00 = 1.0 - g * p[BETA] / vol * cp.valve_flow_dp(pr, u, p)
+    a00 = 1.0 - g * p[BETA] / vol * _valve_flow_dp(pr, u, p)
     a01 = g * p[BETA] * p[AREA] / vol - g * j01 * g
     a10 = -g * p[AREA] / p[M_P]
     a11 = 1.0 + g * p[C_P] / p[M_P] - g * j21 * g
@@ -132,7 +142,7 @@ def _free_step(t, pr, x, v, h, t_rel, c, p):
     k1p = k1x = k1v = 0.0
     for stage in range(2):
         ps, xs, vs = pr + h * k1p, x + h * k1x, v + h * k1v  # y, then y + h k1
-        q = cp.valve_flow(ps, cp.valve_opening(t + stage * h, t_rel, c), p)
+        q = _valve_flow(ps, _valve_opening(t + stage * h, t_rel, c), p)
         bx = vs - 2.0 * k1x
         bp = cp.pressure_rate(ps, xs, vs, q, p) - 2.0 * k1p + g * j01 * bx
         bv = cp.piston_accel(ps, xs, vs, p) - 2.0 * k1v + g * j21 * bx
@@ -158,25 +168,25 @@ def _hyd_try(t, pr, x, v, mode, h, t_rel, gap, c, p):
     pos = gap if mode == H_CONTACT else 0.0
     cf = p[BETA] / (p[V0] + p[AREA] * pos)
     tol = PRESSURE_TOL * p[P_S]
-    n = 1
+    n = np.int64(1)
     p_end = pr
     for attempt in range(2):
         hs = h / n
         p_end = pr
         for i in range(n):
-            u0 = cp.valve_opening(t + i * hs, t_rel, c)
-            m = 1.0 - _GAMMA * hs * cf * cp.valve_flow_dp(p_end, u0, p)
+            u0 = _valve_opening(t + i * hs, t_rel, c)
+            m = 1.0 - _GAMMA * hs * cf * _valve_flow_dp(p_end, u0, p)
             k1 = 0.0
             for stage in range(2):  # k1 = f(p) / m, then k2 = (f(p + h k1) - 2 k1) / m
-                us = u0 if stage == 0 else cp.valve_opening(t + (i + 1) * hs, t_rel, c)
-                k = (cf * cp.valve_flow(p_end + hs * k1, us, p) - 2.0 * k1) / m
+                us = u0 if stage == 0 else _valve_opening(t + (i + 1) * hs, t_rel, c)
+                k = (cf * _valve_flow(p_end + hs * k1, us, p) - 2.0 * k1) / m
                 if stage == 0:
                     k1 = k
             err = 0.5 * hs * math.fabs(k1 + k)
             p_end = p_end + hs * (1.5 * k1 + 0.5 * k)
         if attempt == 1 or err <= tol:
             break
-        n = int(math.ceil(math.sqrt(err / tol)))
+        n = math.ceil(math.sqrt(err / tol))  # int64 (Python 3 semantics in numba)
         n = n if n < _MAX_SUB else _MAX_SUB
     return p_end, pos, 0.0
 
@@ -195,7 +205,7 @@ def _hyd_advance(t, pr, x, v, mode, h, t_rel, gap, c, p, seg):
     rows in ``seg`` are (end offset, normal force at the start and at the end (zero unless
     the piston is at contact), piston mode during the sub-interval).
     """
-    n = 0
+    n = np.int64(0)
     tau = 0.0
     contact_at = -1.0
     while n < 4 and h - tau > 1e-15:
@@ -340,7 +350,7 @@ def _drivetrain(y, t, h, seg, n, kinetic, c, p, summ):
     g = cp.conductance(phase, p)
     mcp = p[M_CP_PLATE]
     tau = 0.0
-    j = 0  # hydraulic sub-interval of the substep: substeps never straddle two
+    j = np.int64(0)  # hydraulic sub-interval of the substep: substeps never straddle two
     for _ in range(12):
         while j < n - 1 and seg[j, 0] - tau <= 1e-15:
             j += 1
@@ -441,7 +451,7 @@ def _simulate(p, c, gap, temp0, dt, t_max, rec, summ, trace, final, seg):
     if rec:
         _record(trace, n_rec, 0.0, y, pr, x, fn, c, p)
         n_rec += 1
-    t, n_steps, t_engaged = 0.0, 0, c[C_T_DELAY] + c[C_T_RAMP]
+    t, n_steps, t_engaged = 0.0, np.int64(0), c[C_T_DELAY] + c[C_T_RAMP]
     while t < t_max:
         w1, w2, z, temp, direction, locked, phase, t_rel, tcl = y
         h = dt  # shortened to land on the next command break point

@@ -83,7 +83,8 @@ N_COMMAND = 10
 # The straight-line formulas are inlined into the compiled kernel at the numba IR level, the
 # valve functions (branches over the spool position) are compiled once and called: this
 # keeps the kernel's first compilation short.  Called from Python (the reference solver),
-# they compile on first use in each process (no cache: the kernel's cache holds its copy).
+# they compile on first use in each process (no cache); the kernel compiles its own copies
+# of them, without Python wrappers (``kernel._valve_flow`` and so on).
 # The called ones use the kernel's error model (numpy: no zero-division checks).
 _JIT = dict(cache=False, nogil=True, fastmath=False, inline="always")
 _JIT_CALLED = dict(cache=False, nogil=True, fastmath=False, error_model="numpy")
