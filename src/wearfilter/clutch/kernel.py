@@ -40,7 +40,7 @@ so only the summary and a small scratch array are passed, twice per step.  Integ
 start as ``np.int64`` values rather than integer literals (a literal's type is refined on a
 later pass, so numba's type inference needs one pass more over the whole function to settle)
 and the valve functions are the kernel's own compilations, without the Python wrappers of
-the reference solver's copies: about 6-10 % less compilation on a cold start.
+the reference solver's copies: about 6 % less CPU time on a cold first call.
 
 The recommended import is::
 
