@@ -71,6 +71,32 @@ class _LevelJumps:
         p, m1, v1 = self.jump_step(u)
         return p * v1 + p * (1.0 - p) * m1 * m1  # variance of b J - p m1
 
+    def process_cov(self, x_mean: np.ndarray, u: Inputs = None) -> np.ndarray:
+        """The Gaussian part's covariance plus the compensated jumps' variance on the
+        level."""
+        Q = self.diffusion_cov(u)
+        if self.jump_rate > 0:
+            Q = Q.copy()
+            Q[0, 0] += self._jump_var(u)
+        return Q
+
+    def diffusion_transition(self, x: np.ndarray, u: Inputs = None, *, rng=None
+                             ) -> np.ndarray:
+        """The transition without the jump (the Gaussian part, :meth:`diffusion_cov`)."""
+        return self._diffuse(x, self.diffusion_cov(u), u, rng)
+
+    def transition(self, x: np.ndarray, u: Inputs = None, *, rng=None, eps=None
+                   ) -> np.ndarray:
+        """One step of every particle: the parent's transition without jumps, else the
+        Gaussian part plus one compensated jump draw per particle."""
+        if self.jump_rate == 0:
+            return super().transition(x, u, rng=rng, eps=eps)
+        g = as_generator(rng)
+        out = self.diffusion_transition(x, u, rng=g)
+        p, m1, v1 = self.jump_step(u)
+        out[:, 0] += step_jumps(out.shape[0], p, v1, g, m1)
+        return out
+
     def _diffuse(self, x: np.ndarray, Q: np.ndarray, u: Inputs, rng) -> np.ndarray:
         x = self._states(x)
         eps = as_generator(rng).standard_normal(x.shape)
@@ -123,31 +149,9 @@ class FleetDriftModel(_LevelJumps, LinearDriftModel):
     def initial_belief(self) -> GaussianBelief:
         return self._fleet_belief0
 
-    def process_cov(self, x_mean: np.ndarray, u: Inputs = None) -> np.ndarray:
-        Q = self.Q(u)
-        if self.jump_rate > 0:
-            Q = Q.copy()
-            Q[0, 0] += self._jump_var(u)
-        return Q
-
     def diffusion_cov(self, u: Inputs = None) -> np.ndarray:
         """Covariance of the Gaussian part of the process noise (``Q``)."""
         return self.Q(u)
-
-    def diffusion_transition(self, x: np.ndarray, u: Inputs = None, *, rng=None
-                             ) -> np.ndarray:
-        """The transition without the jump (the Gaussian part ``Q``)."""
-        return self._diffuse(x, self.Q(u), u, rng)
-
-    def transition(self, x: np.ndarray, u: Inputs = None, *, rng=None, eps=None
-                   ) -> np.ndarray:
-        if self.jump_rate == 0:
-            return super().transition(x, u, rng=rng, eps=eps)
-        g = as_generator(rng)
-        out = self.diffusion_transition(x, u, rng=g)
-        p, m1, v1 = self.jump_step(u)
-        out[:, 0] += step_jumps(out.shape[0], p, v1, g, m1)
-        return out
 
     def propagate(self, x: np.ndarray, inputs, *, rng=None) -> np.ndarray:
         """(n, 2) -> (T, n, 2): the drift's closed-form paths
@@ -250,31 +254,9 @@ class TransformedDriftModel(_LevelJumps, StateSpaceModel):
     def transition_mean(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
         return np.asarray(x, dtype=float) @ self._dyn.F(u).T  # z += r dt
 
-    def process_cov(self, x_mean: np.ndarray, u: Inputs = None) -> np.ndarray:
-        Q = self._dyn.Q(u)
-        if self.jump_rate > 0:
-            Q = Q.copy()
-            Q[0, 0] += self._jump_var(u)
-        return Q
-
     def diffusion_cov(self, u: Inputs = None) -> np.ndarray:
         """Covariance of the Gaussian part of the process noise (the drift's ``Q``)."""
         return self._dyn.Q(u)
-
-    def diffusion_transition(self, x: np.ndarray, u: Inputs = None, *, rng=None
-                             ) -> np.ndarray:
-        """The transition without the jump (the drift's Gaussian noise)."""
-        return self._diffuse(x, self._dyn.Q(u), u, rng)
-
-    def transition(self, x: np.ndarray, u: Inputs = None, *, rng=None, eps=None
-                   ) -> np.ndarray:
-        if self.jump_rate == 0:
-            return super().transition(x, u, rng=rng, eps=eps)
-        g = as_generator(rng)
-        out = self.diffusion_transition(x, u, rng=g)
-        p, m1, v1 = self.jump_step(u)
-        out[:, 0] += step_jumps(out.shape[0], p, v1, g, m1)
-        return out
 
     def level_gain(self, x: np.ndarray, u: Inputs = None) -> np.ndarray:
         """:math:`\\partial y / \\partial z = (h^{-1})'(z)` per state row (n,)."""
