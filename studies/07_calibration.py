@@ -31,6 +31,7 @@ from pathlib import Path
 import pandas as pd
 
 from wearfilter.evaluation import ClutchSource, StudyConfig, run_worlds
+from wearfilter.evaluation.clutch_source import TRAINING_UNITS
 from wearfilter.util import atomic_write_text
 
 
@@ -63,7 +64,7 @@ def markdown(table: pd.DataFrame) -> str:
 
 def main(n_runs: int = 12, seed: int = 2024, worlds=("exact", "realistic"),
          methods=("dxs_stroke", "kf", "ukf", "pf"), n_particles: int = 2000,
-         training_units: int = 4, workers: int = 1,
+         training_units: int = TRAINING_UNITS, workers: int = 1,
          out_dir: str | Path = "study_outputs/07_calibration") -> pd.DataFrame:
     out = Path(out_dir)
     filt = {"training_units": int(training_units)}

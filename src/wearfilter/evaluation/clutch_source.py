@@ -313,7 +313,7 @@ ROBUST_FORMS = {"running_in_K": (False, True), "thermal_K": (True, True)}
 RUN_IN_NODES = {"_fast": (-math.sqrt(3.0), 1.0 / 6.0), "": (0.0, 2.0 / 3.0),
                 "_slow": (math.sqrt(3.0), 1.0 / 6.0)}
 #: the units of the training fleet of ``"clutch_robust"`` (``settings["training_units"]``)
-TRAINING_UNITS = 4
+TRAINING_UNITS = 8
 #: index of the training fleet's root seed under the study seed (never a study unit)
 _TRAIN_INDEX = 2**31 - 1
 
