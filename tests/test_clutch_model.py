@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+from test_wear_paths import _numpy_propagate  # the numpy reference of the propagation law
 from wearfilter.clutch import (
     ClutchParams,
     EngagementCommand,
@@ -296,16 +297,6 @@ def test_random_walk_coefficient_propagates_like_its_transition():
     assert abs(w.mean() - T * g * 2e-4) < 4 * w.std() / math.sqrt(n)
     assert not m.static_states  # K is no longer a static parameter
 
-
-def _numpy_propagate(m, x, us, g):
-    """The forecast propagation evaluated with numpy only (the reference of the compiled
-    one): the same draws in the same order, the increments of ``increments``, a cumsum."""
-    K = x[:, 1]
-    if m.K_noise > 0:
-        steps = m.K_noise * g.standard_normal((len(us), x.shape[0]))
-        K = x[None, :, 1] + np.cumsum(steps, axis=0) - steps
-    dh = m.increments(K, us, rng=g, measured_inputs=False)
-    return np.cumsum(dh, axis=0) + x[None, :, 0]
 
 
 def test_oxidation_check_is_the_median_rule():

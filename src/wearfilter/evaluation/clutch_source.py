@@ -450,10 +450,11 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
         climate = case._cache[("climate", n_train)]
 
         def future(k, belief, rng, model=model, proj=proj, climate=climate):
+            shift, spread = proj.moments(k)
             return case.future_usage(
                 model, k, belief.mean, rng,
-                {"calibrate_projection": True, "projection_sd": proj.sd(k),
-                 "projection_mean": proj.mean(k), "climate": climate, **settings})
+                {"calibrate_projection": True, "projection_sd": spread,
+                 "projection_mean": shift, "climate": climate, **settings})
 
         diag = {f"{name}_{k}": v for k, v in learned.noise.as_dict().items()
                 if k in ("K_walk", "bias_walk", "stroke_sd")}

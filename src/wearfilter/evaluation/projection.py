@@ -66,16 +66,20 @@ class ProjectionError:
         e = np.asarray(self.errors, dtype=float)
         return float(np.sqrt(np.mean(e * e))) if e.size else 0.0
 
-    def mean(self, k: int) -> float:
-        """The mean log error [-] after ``k`` >= 1 observed engagements (0 in the zero-mean
-        form): the forecast multiplies the projected load-distance by ``exp(mean)``."""
+    def moments(self, k: int) -> tuple[float, float]:
+        """``(mean, sd)`` [-] of the log error after ``k`` >= 1 observed engagements (the
+        mean 0 in the zero-mean form): the forecast multiplies the projected load-distance
+        by ``exp(mean)`` and by a log-normal factor of that sd."""
         return _kernel_moments(np.asarray(self.log_k), np.asarray(self.errors),
-                               math.log(max(int(k), 1)), self.bandwidth, self.biased)[0]
+                               math.log(max(int(k), 1)), self.bandwidth, self.biased)
+
+    def mean(self, k: int) -> float:
+        """The mean of :meth:`moments`."""
+        return self.moments(k)[0]
 
     def sd(self, k: int) -> float:
-        """The sd [-] of the log error after ``k`` >= 1 observed engagements."""
-        return _kernel_moments(np.asarray(self.log_k), np.asarray(self.errors),
-                               math.log(max(int(k), 1)), self.bandwidth, self.biased)[1]
+        """The sd of :meth:`moments`."""
+        return self.moments(k)[1]
 
 
 def _kernel_moments(log_k: np.ndarray, e: np.ndarray, at: float, h: float,
