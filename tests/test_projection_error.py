@@ -100,3 +100,66 @@ def test_future_usage_applies_the_learned_bias():
         np.testing.assert_allclose(sb["sliding_distance"], 1.1 * sa["sliding_distance"],
                                    rtol=1e-12)
         np.testing.assert_array_equal(sb["temperature"], sa["temperature"])
+
+
+def test_ratio_slope_is_the_least_squares_slope_of_the_backtest(monkeypatch):
+    """With backtest errors linear in the slope, e_i(b) = y_i - b x_i, the chosen slope is
+    the least-squares one, sum(x y) / sum(x^2), to the optimiser's tolerance; one beyond
+    the bound gives the bound; and a slope that does not beat 0 is not taken."""
+    import wearfilter.evaluation.clutch_source as cs
+
+    rng = np.random.default_rng(4)
+    x = rng.normal(0.0, 5.0, 40)
+    y = -0.006 * x + 0.01 * rng.standard_normal(40)
+    want = float(np.sum(x * y) / np.sum(x * x))
+
+    class _Case:
+        steps = (1,)
+
+    def errors(y):
+        return lambda cases, models, b: (np.zeros(40), y - b * x, np.arange(40) // 5)
+
+    monkeypatch.setattr(cs, "_backtest_errors", errors(y))
+    assert cs.ratio_slope([_Case()], [None]) == pytest.approx(want, abs=2e-5)
+    monkeypatch.setattr(cs, "_backtest_errors", errors(-0.05 * x))
+    assert cs.ratio_slope([_Case()], [None], bound=0.02) == pytest.approx(-0.02, abs=2e-5)
+    def flat(cases, models, b):  # least at exactly 0
+        return np.zeros(3), np.array([0.01, -0.01, 0.0]) + b * b, np.arange(3)
+
+    monkeypatch.setattr(cs, "_backtest_errors", flat)
+    assert cs.ratio_slope([_Case()], [None]) == 0.0
+
+
+def test_projection_with_a_temperature_slope():
+    """With a temperature slope the calibration still reproduces the history's summed
+    load-distance, and the future engagements' sliding distances carry
+    ratio exp(slope (start_temp - T_ref)) each (a colder start: more sliding, for a
+    negative slope); the temperatures are untouched."""
+    from wearfilter.estimation import ClutchRobustModel
+    from wearfilter.evaluation import ClutchSource
+    from wearfilter.evaluation.clutch_source import T_SLOPE_REF
+    from wearfilter.world import World, preset
+
+    P = preset("bench")
+    src = ClutchSource(n_runs=1, preset="bench", n_engagements=300,
+                       world=World.named("realistic", usage=P.missions))
+    case = src.case(0, seed=5, fractions=(0.5,))
+    model = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
+                                       command=P.command, wear_limit=src.wear_limit)
+    k = case.steps[0]
+    lr, st, wl_p, _ = case.projection_ratios(model, k)
+    slope = -0.007
+    ratio, _, got = case.projection_calibration(model, k, slope)
+    assert got == slope
+    fitted = ratio * np.exp(slope * (st - T_SLOPE_REF)) * wl_p
+    assert float(np.sum(fitted)) == pytest.approx(float(np.sum(np.exp(lr) * wl_p)), rel=1e-12)
+    base = {"calibrate_projection": True, "projection_sd": 0.0, "usage_scenarios": 2}
+    a = case.future_usage(model, k, None, np.random.default_rng(1), base)
+    b = case.future_usage(model, k, None, np.random.default_rng(1),
+                          {**base, "projection_slope": slope})
+    r0, _, _ = case.projection_calibration(model, k, 0.0)
+    for sa, sb in zip(a.scenarios, b.scenarios):
+        t0 = np.asarray(sa["start_temp"], dtype=float)
+        want = sa["sliding_distance"] / r0 * ratio * np.exp(slope * (t0 - T_SLOPE_REF))
+        np.testing.assert_allclose(sb["sliding_distance"], want, rtol=1e-12)
+        np.testing.assert_array_equal(sb["temperature"], sa["temperature"])

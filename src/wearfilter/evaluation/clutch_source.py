@@ -222,12 +222,13 @@ class ClutchCase(Case):
         amb = float(e["ambient_temp"].iloc[k - 1])
         t0 = float(cool_down(model.params, e["peak_temp_virtual"].iloc[k - 1], amb, idle))
         prof = self.run.profile
-        fix = (self.projection_calibration(model, k) if settings.get("calibrate_projection")
-               else None)
+        slope = float(settings.get("projection_slope", 0.0))
+        fix = (self.projection_calibration(model, k, slope)
+               if settings.get("calibrate_projection") else None)
         spread = float(settings.get("projection_sd", 0.0))
         shift = float(settings.get("projection_mean", 0.0))
         if fix is not None and shift:
-            fix = (fix[0] * math.exp(shift), fix[1])
+            fix = (fix[0] * math.exp(shift), *fix[1:])
         if "world" in self.run.truth and self.run.truth["world"].get("usage"):
             # the forecaster never sees the usage distribution: it learns it from the past
             # (and, given the fleet's climate, the season of its history and what follows)
@@ -245,17 +246,19 @@ class ClutchCase(Case):
         return UsageScenarios(tuple(
             _corrected(model.future_inputs(prof, self.horizon, x_mean, start=k, start_temp=t0,
                                            seed=int(s)),
-                       None if fix is None else (fix[0] * math.exp(zi), fix[1]))
+                       None if fix is None else (fix[0] * math.exp(zi), *fix[1:]))
             for s, zi in zip(seeds, z)))
 
-    def projection_calibration(self, model, k: int) -> tuple[float, float]:
-        """``(ratio, offset)`` of the measured conditions of the first ``k`` engagements to
-        those the model's conditions table projects for the same schedule: ``ratio`` of the
-        summed measured Archard load-distance ``W L`` to the projected one [-], ``offset``
-        the mean measured minus projected peak temperature [K].  The table knows the
-        clutch's nominal friction only; in a world whose friction differs, the future
-        conditions are corrected by what the history shows (cached per ``k``)."""
-        key = ("projection", id(model.table), int(k))
+    def projection_ratios(self, model, k: int) -> tuple[np.ndarray, np.ndarray,
+                                                         np.ndarray, float]:
+        """``(log_ratio, start_temp, wl_p, offset)`` of the first ``k`` engagements: per
+        engagement the log of the measured Archard load-distance ``W L`` over the one the
+        model's conditions table projects for the same schedule [-], the table's start
+        temperature of the engagement [K] (what the projection of a future schedule gives
+        too) and the projected ``W L`` [N m] (engagements with a positive measured and
+        projected one), and the mean measured minus projected peak temperature [K]
+        (cached per ``k``)."""
+        key = ("ratios", id(model.table), int(k))
         if key not in self._cache:
             e = self.run.engagements.iloc[:k]
             sched = pd.DataFrame({"rpm": e["rpm_cmd"].to_numpy(float),
@@ -265,21 +268,74 @@ class ClutchCase(Case):
                                        wear=0.0, wear_coefficient=float(model.K_prior[0]),
                                        hardness=model.hardness)
             u = model.inputs.iloc[:k]
-            wl = float(np.sum(u["load"].to_numpy() * u["sliding_distance"].to_numpy()))
-            wl_p = float(np.sum(proj["normal_load"].to_numpy() *
-                                proj["sliding_distance"].to_numpy()))
+            wl = u["load"].to_numpy(float) * u["sliding_distance"].to_numpy(float)
+            wl_p = (proj["normal_load"].to_numpy(float)
+                    * proj["sliding_distance"].to_numpy(float))
+            ok = (wl > 0) & (wl_p > 0)
             off = float(np.mean(u["temperature"].to_numpy() - proj["temperature"].to_numpy()))
-            self._cache[key] = (wl / wl_p if wl_p > 0 else 1.0, off)
+            self._cache[key] = (np.log(wl[ok] / wl_p[ok]),
+                                proj["start_temp"].to_numpy(float)[ok], wl_p[ok], off)
         return self._cache[key]
+
+    def projection_calibration(self, model, k: int, slope: float = 0.0
+                               ) -> tuple[float, float, float]:
+        """``(ratio, offset, slope)`` of the measured conditions of the first ``k``
+        engagements to those the model's conditions table projects for the same schedule.
+        The table knows the clutch's nominal friction only; in a world whose friction
+        differs (and differs with the plate temperature), the future conditions are
+        corrected by what the history shows: the load-distance of an engagement starting
+        at the table's plate temperature ``T_s`` by ``ratio exp(slope (T_s - T_SLOPE_REF))``,
+        with ``slope`` [1/K] given (the training fleet's, :func:`ratio_slope`) and ``ratio``
+        [-] the one that makes the history's summed ``W L`` right; ``offset`` [K] is the
+        mean measured minus projected peak temperature.  With ``slope = 0`` the ratio is
+        that of the summed measured to the summed projected ``W L``."""
+        lr, st, wl_p, off = self.projection_ratios(model, k)
+        if lr.size == 0:
+            return 1.0, off, 0.0
+        w = np.exp(slope * (st - T_SLOPE_REF))
+        # the summed W L of the history right: sum(wl) = ratio * sum(wl_p * w)
+        return float(np.sum(np.exp(lr) * wl_p) / np.sum(wl_p * w)), off, float(slope)
+
+
+#: reference plate temperature [K] of the projection's temperature slope
+T_SLOPE_REF = 293.15
+
+
+def ratio_slope(cases, models, bound: float = 0.02) -> float:
+    """The training fleet's temperature slope [1/K] of the projection's load-distance (see
+    :meth:`ClutchCase.projection_calibration`): the one whose backtest projections of the
+    fleet's future load-distance (:func:`projection_error`'s errors, the run's actual future
+    schedule projected from each prediction point) have the least mean squared log error,
+    within ``[-bound, bound]``.  Chosen on what the forecasts need, the summed load-distance
+    of a future of hundreds of engagements, not on the per-engagement scatter: within a
+    day the plate's start temperature follows the idle times, over a life the season, and
+    the friction answers the two differently."""
+    from scipy.optimize import minimize_scalar
+
+    def mse(b):
+        errs = _backtest_errors(cases, models, float(b))[1]
+        return float(np.mean(np.square(errs))) if len(errs) else 0.0
+
+    if not any(len(c.steps) for c in cases):
+        return 0.0
+    res = minimize_scalar(mse, bounds=(-bound, bound), method="bounded",
+                          options={"xatol": 1e-5})
+    return float(res.x) if mse(res.x) < mse(0.0) else 0.0
 
 
 def _corrected(inputs: pd.DataFrame, fix) -> pd.DataFrame:
     """Future inputs with the load-distance scaled and the temperature shifted by ``fix``
-    (``(ratio, offset)`` of :meth:`ClutchCase.projection_calibration`, or None)."""
+    (``(ratio, offset, slope)`` of :meth:`ClutchCase.projection_calibration`, or None): the
+    sliding distance of an engagement times ``ratio exp(slope (start_temp - T_SLOPE_REF))``
+    (the inputs' ``start_temp``, the table's plate temperature before the engagement)."""
     if fix is None:
         return inputs
-    return inputs.assign(sliding_distance=inputs["sliding_distance"] * fix[0],
-                         temperature=inputs["temperature"] + fix[1])
+    ratio, offset, slope = fix
+    factor = ratio
+    if slope:
+        factor = ratio * np.exp(slope * (inputs["start_temp"].to_numpy(float) - T_SLOPE_REF))
+    return inputs.assign(sliding_distance=inputs["sliding_distance"] * factor,
+                         temperature=inputs["temperature"] + offset)
 
 
 def clutch_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> FilterProblem:
@@ -355,6 +411,8 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
                    for name, (td, ri) in ROBUST_FORMS.items()}
         learned["run_in_spread"] = {name: learned[name].run_in_spread for name in ROBUST_FORMS}
         learned["projection"] = projection_error(cases, models)
+        learned["projection_slope"] = slope = ratio_slope(cases, models)
+        learned["projection_seasonal"] = projection_error(cases, models, slope)
         days = [daily_ambient(c.run.engagements["idle_time"], c.run.engagements["ambient_temp"])
                 for c in cases]
         days = [d for d in days if d.size >= 4]  # a season needs a few days at least
@@ -365,13 +423,20 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
 
 #: the prediction points (fractions of life) of the projection backtest on the training fleet
 PROJECTION_FRACTIONS = (0.2, 0.4, 0.6, 0.8, 0.9)
-def projection_error(cases, models) -> ProjectionError:
-    """The :class:`ProjectionError` of the calibrated projection on a training fleet: at
-    each prediction point of each case, the run's actual future schedule is projected
+def projection_error(cases, models, slope: float = 0.0) -> ProjectionError:
+    """The :class:`ProjectionError` of the calibrated projection on a training fleet, fitted
+    to the errors of :func:`_backtest_errors` (with the temperature ``slope`` [1/K]).  The
+    forecasts draw one log-normal factor of ``sd(k)`` per usage scenario, so the table's
+    own error enters the RUL distribution."""
+    return fit_projection_error(*_backtest_errors(cases, models, slope))
+
+
+def _backtest_errors(cases, models, slope: float = 0.0):
+    """``(log k, error, unit)`` of the projection backtest on a training fleet: at each
+    prediction point ``k`` of each case, the run's actual future schedule is projected
     through the conditions table, corrected by :meth:`ClutchCase.projection_calibration`
-    of its history, and its summed ``W L`` compared with the measured one.  The forecasts
-    draw one log-normal factor of ``sd(k)`` per usage scenario, so the table's own error
-    enters the RUL distribution."""
+    of its history (with ``slope``), and the log of the measured over the projected summed
+    ``W L`` of the rest of the life is the error."""
     log_k, errs, unit = [], [], []
     for u, (case, model) in enumerate(zip(cases, models)):
         e = case.run.engagements
@@ -379,7 +444,7 @@ def projection_error(cases, models) -> ProjectionError:
         for k in case.steps:
             if life - k < 10:
                 continue
-            ratio, _ = case.projection_calibration(model, k)
+            ratio, _, _ = case.projection_calibration(model, k, slope)
             fut = e.iloc[k:life]
             sched = pd.DataFrame({"rpm": fut["rpm_cmd"].to_numpy(float),
                                   "idle_time": fut["idle_time"].to_numpy(float),
@@ -390,13 +455,14 @@ def projection_error(cases, models) -> ProjectionError:
             proj = model.table.project(sched, start_temp=float(fut["start_temp"].iloc[0]),
                                        wear=wear, wear_coefficient=float(model.K_prior[0]),
                                        hardness=model.hardness)
-            wl_p = ratio * float(np.sum(proj["normal_load"] * proj["sliding_distance"]))
+            fac = ratio * np.exp(slope * (proj["start_temp"].to_numpy(float) - T_SLOPE_REF))
+            wl_p = float(np.sum(fac * proj["normal_load"] * proj["sliding_distance"]))
             uu = model.inputs.iloc[k:life]
             wl = float(np.sum(uu["load"] * uu["sliding_distance"]))
             log_k.append(math.log(k))
             errs.append(math.log(wl / wl_p))
             unit.append(u)
-    return fit_projection_error(log_k, errs, unit)
+    return log_k, errs, unit
 
 
 def clean_key(d):
@@ -427,9 +493,15 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
     key = ("clutch_robust", n_train)
     if key not in case._cache:
         learned = training_fleet_noise(case.origin, case.study_seed, n_train)
-        case._cache[("projection", n_train)] = learned["projection"]
-        case._cache[("climate", n_train)] = (learned["climate"]
-                                             if settings.get("seasonal_usage") else None)
+        # the season and the temperature slope of the projection go together: the slope
+        # without the season's ambient would shrink the projection's error (its backtest
+        # sees the actual future days) while the scenarios repeat the history's days
+        seasonal = bool(settings.get("seasonal_usage")) and learned["climate"] is not None
+        case._cache[("projection", n_train)] = learned["projection_seasonal" if seasonal
+                                                       else "projection"]
+        case._cache[("projection_slope", n_train)] = (learned["projection_slope"]
+                                                      if seasonal else 0.0)
+        case._cache[("climate", n_train)] = learned["climate"] if seasonal else None
         P = preset(case.preset)
         base = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
                                           command=P.command, wear_limit=case.wear_limit)
@@ -445,20 +517,23 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
                                 learned[name], w / len(ROBUST_FORMS))
         case._cache[key] = forms
     probs = []
+    slope = case._cache[("projection_slope", n_train)]
     for name, (model, learned, _) in case._cache[key].items():
         proj = case._cache[("projection", n_train)]
         climate = case._cache[("climate", n_train)]
 
-        def future(k, belief, rng, model=model, proj=proj, climate=climate):
+        def future(k, belief, rng, model=model, proj=proj, climate=climate, slope=slope):
             shift, spread = proj.moments(k)
             return case.future_usage(
                 model, k, belief.mean, rng,
                 {"calibrate_projection": True, "projection_sd": spread,
-                 "projection_mean": shift, "climate": climate, **settings})
+                 "projection_mean": shift, "projection_slope": slope, "climate": climate,
+                 **settings})
 
         diag = {f"{name}_{k}": v for k, v in learned.noise.as_dict().items()
                 if k in ("K_walk", "bias_walk", "stroke_sd")}
         diag["projection_sd"] = proj.pooled
+        diag["projection_slope"] = slope
         diag["projection_bandwidth"] = proj.bandwidth
         diag["projection_biased"] = float(proj.biased)
         probs.append(FilterProblem(
