@@ -546,3 +546,47 @@ def test_robust_noise_bad_values():
         RobustNoise(K_walk=-1e-7)
     with pytest.raises(ValueError, match="bias_sd"):
         RobustPrior(bias_sd=-1.0)
+
+
+def test_thermal_rise_regressor_in_every_view():
+    """``thermal_input="rise"``: the coefficient's temperature term multiplies the peak's
+    rise above the ambient minus (T_ref - 293.15 K), the same in the Kalman matrices, the
+    Monte Carlo step, the forecast and the compiled likelihood's arrays; a season's warmer
+    ambient with the same rise changes nothing; inputs without the ambient are refused."""
+    from wearfilter.estimation import ClutchRobustModel, RobustNoise
+    from wearfilter.estimation.clutch_learn import unit_arrays
+
+    noise = RobustNoise(K_walk=0.0, run_in=150.0)
+    peak = ClutchRobustModel(noise=noise)
+    rise = ClutchRobustModel(noise=noise, thermal_input="rise")
+    ref = rise.prior.T_ref - 293.15
+    u = {**U, "temperature": 360.0, "reading_temp": 320.0, "engagement": 10.0,
+         "ambient_temp": 283.15}
+    g = rise._scale * U["load"] * U["sliding_distance"]
+    assert rise.F(u)[0, 2] == pytest.approx(g * ((360.0 - 283.15) - ref), rel=1e-12)
+    assert peak.F(u)[0, 2] == pytest.approx(g * (360.0 - peak.prior.T_ref), rel=1e-12)
+    # the same rise on a day 10 K warmer: the same coefficient
+    warm = {**u, "temperature": 370.0, "ambient_temp": 293.15}
+    np.testing.assert_allclose(rise.F(warm), rise.F(u), rtol=1e-12)
+    # the Monte Carlo step and the forecast: K = K_run = 0, so the wear grows by g K_T dT
+    x = np.zeros((3, 6))
+    x[:, 2] = 1e-6
+    step = rise.transition(x, u, rng=np.random.default_rng(0))[:, 0]
+    assert np.all(step > 0)
+    at_ref = {**u, "temperature": 283.15 + ref}
+    assert np.all(rise.transition(x, at_ref, rng=np.random.default_rng(0))[:, 0] == 0.0)
+    p = rise.propagate(x, [at_ref, at_ref], rng=np.random.default_rng(0))
+    assert np.all(p[:, :, 0] == 0.0)
+    with pytest.raises(KeyError, match="ambient_temp"):
+        rise.F({k: v for k, v in u.items() if k != "ambient_temp"})
+    with pytest.raises(KeyError, match="ambient_temp"):
+        rise.propagate(x, [{k: v for k, v in u.items() if k != "ambient_temp"}])
+    with pytest.raises(ValueError, match="thermal_input = 'hot'"):
+        ClutchRobustModel(thermal_input="hot")
+    us = pd.DataFrame([u, warm, at_ref])
+    mm = ClutchRobustModel(noise=noise, thermal_input="rise", inputs=us,
+                           measurements_data=np.zeros((3, 1)))
+    dT = unit_arrays(mm)[1]
+    np.testing.assert_allclose(dT, [(360.0 - 283.15) - ref, (370.0 - 293.15) - ref, 0.0],
+                               atol=1e-9)
+    assert mm.with_noise(noise).thermal_input == "rise"

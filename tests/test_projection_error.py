@@ -163,3 +163,18 @@ def test_projection_with_a_temperature_slope():
         want = sa["sliding_distance"] / r0 * ratio * np.exp(slope * (t0 - T_SLOPE_REF))
         np.testing.assert_allclose(sb["sliding_distance"], want, rtol=1e-12)
         np.testing.assert_array_equal(sb["temperature"], sa["temperature"])
+
+
+def test_seasonal_usage_setting_is_checked():
+    """A method setting ``seasonal_usage`` that is not a boolean is refused with a one-line
+    error naming it, before any training fleet is simulated."""
+    from wearfilter.evaluation import ClutchSource
+    from wearfilter.evaluation.clutch_source import robust_problem
+    from wearfilter.world import World, preset
+
+    P = preset("bench")
+    src = ClutchSource(n_runs=1, preset="bench", n_engagements=50,
+                       world=World.named("realistic", usage=P.missions))
+    case = src.case(0, seed=5, fractions=(0.5,))
+    with pytest.raises(ValueError, match=r"^seasonal_usage = 'yes': expected true or false$"):
+        robust_problem(case, {"seasonal_usage": "yes"}, "kf")

@@ -335,10 +335,12 @@ def future_inputs(table, usage, n_steps: int, x_mean: np.ndarray, hardness: floa
     through the conditions ``table`` from the mean wear and K ``x_mean`` and the plate
     temperature ``start_temp`` [K] (default: the schedule's ambient temperature).  The
     columns are those of :func:`~wearfilter.world.wear_inputs` plus ``start_temp`` [K], the
-    table's plate temperature before each engagement.
+    table's plate temperature before each engagement, and the schedule's ``ambient_temp``
+    [K].
     """
     sched = usage.schedule(int(n_steps), rng=seed, start=start)
     t0 = float(sched["ambient_temp"].iloc[0]) if start_temp is None else float(start_temp)
     proj = table.project(sched, start_temp=t0, wear=max(float(x_mean[0]), 0.0),
                          wear_coefficient=max(float(x_mean[1]), 0.0), hardness=hardness)
-    return wear_inputs(proj).assign(start_temp=proj["start_temp"].to_numpy(float))
+    return wear_inputs(proj).assign(start_temp=proj["start_temp"].to_numpy(float),
+                                    ambient_temp=sched["ambient_temp"].to_numpy(float))

@@ -9,9 +9,12 @@ Overview
   with standard deviation ``noise.K_walk`` per engagement (drift of the wear rate: a
   protective layer, a changing friction regime);
 * ``K_T`` [1/K] -- the linear temperature sensitivity of the wear coefficient, a static
-  parameter: the coefficient of engagement ``k`` is ``K + K_T (T_k - T_ref)`` with ``T_k``
-  the virtual peak plate temperature of the engagement (0 and no variance in the
-  constant-``K`` form, ``temperature_dependent=False``);
+  parameter: the coefficient of engagement ``k`` is ``K + K_T dT_k`` with ``dT_k = T_k -
+  T_ref``, ``T_k`` the virtual peak plate temperature of the engagement (``thermal_input=
+  "peak"``), or ``dT_k = (T_k - T_amb,k) - (T_ref - 293.15 K)``, the peak's rise above the
+  day's ambient ``T_amb,k`` (``thermal_input="rise"``: the engagement's own heating, not
+  the season's; the studies' choice, see ``docs/estimation.md``) (0 and no variance in
+  the constant-``K`` form, ``temperature_dependent=False``);
 * ``bias`` [m] -- the stroke sensor's calibration offset, a random walk with standard
   deviation ``noise.bias_walk`` per engagement;
 * ``expansion`` [m/K] -- the thermal growth of the stack per kelvin of plate temperature at
@@ -22,7 +25,7 @@ Overview
 
 Transition (engagement ``k``, Archard gain ``g_k = N_if W L / (3 H0 A_face)``)::
 
-    wear' = wear + g_k (K + K_T (T_k - T_ref) + K_run exp(-k / run_in)) s_k (1 + e_W) (1 + e_L)
+    wear' = wear + g_k (K + K_T dT_k + K_run exp(-k / run_in)) s_k (1 + e_W) (1 + e_L)
     K'    = K + q_K eps,      bias' = bias + q_b eps,      K_T, expansion static
 
 Measurement (the stroke growth read at the next contact, plate temperature ``T_r`` then)::
@@ -74,10 +77,14 @@ from wearfilter.util import (
 )
 
 __all__ = ["ClutchRobustModel", "RobustNoise", "RobustPrior", "reading_temperatures",
-           "ROBUST_STATES"]
+           "ROBUST_STATES", "THERMAL_INPUTS"]
 
 #: the states of :class:`ClutchRobustModel`, in order
 ROBUST_STATES = ("wear", "K", "K_T", "bias", "expansion", "K_run")
+#: what ``K_T`` multiplies: the peak plate temperature, or its rise above the ambient
+THERMAL_INPUTS = ("peak", "rise")
+#: the ambient temperature [K] at which the ``"rise"`` regressor's rise is ``T_ref - 293.15``
+_AMBIENT_REF = 293.15
 
 
 @dataclass(frozen=True)
@@ -187,6 +194,10 @@ class ClutchRobustModel(StateSpaceModel):
     running_in : bool
         Whether ``K_run`` is free (prior sd ``prior.K_run_rel_sd`` times the mean of ``K``)
         or 0.
+    thermal_input : {"peak", "rise"}
+        What ``K_T`` multiplies (module Overview): the peak plate temperature ``temperature``
+        [K] of the inputs, or its rise above their ``ambient_temp`` [K] (which the inputs
+        must then carry; :meth:`from_run` and :meth:`future_inputs` give it).
     wear_limit : float [m]
         Failure threshold on the wear state.
     hardness : float [Pa]
@@ -202,7 +213,8 @@ class ClutchRobustModel(StateSpaceModel):
 
     def __init__(self, params=None, wear_model=None, *, noise: RobustNoise | None = None,
                  prior: RobustPrior | None = None, temperature_dependent: bool = True,
-                 running_in: bool = True, wear_limit: float = 3.5e-3,
+                 running_in: bool = True, thermal_input: str = "peak",
+                 wear_limit: float = 3.5e-3,
                  hardness: float = 1.0e9, K_prior: tuple[float, float] | None = None,
                  command=None, inputs: pd.DataFrame | None = None,
                  measurements_data: np.ndarray | None = None, truth: dict | None = None,
@@ -218,6 +230,10 @@ class ClutchRobustModel(StateSpaceModel):
         self.prior = RobustPrior() if prior is None else prior
         self.temperature_dependent = bool(temperature_dependent)
         self.running_in = bool(running_in)
+        if thermal_input not in THERMAL_INPUTS:
+            raise ValueError(f"thermal_input = {thermal_input!r}: expected one of "
+                             f"{', '.join(THERMAL_INPUTS)}")
+        self.thermal_input = thermal_input
         self.wear_limit = check_positive("wear_limit", wear_limit, "m")
         self.hardness = check_positive("hardness", hardness, "Pa")
         self.inputs, self.measurements, self.truth = inputs, measurements_data, dict(truth or {})
@@ -258,7 +274,8 @@ class ClutchRobustModel(StateSpaceModel):
         p = params or ClutchParams(gap_new=float(run.truth.get("gap_new", 2e-3)))
         inputs, data = run_data(run, ("stroke",), p)
         inputs = inputs.assign(reading_temp=reading_temperatures(run, p),
-                               engagement=np.arange(len(inputs), dtype=float))
+                               engagement=np.arange(len(inputs), dtype=float),
+                               ambient_temp=run.engagements["ambient_temp"].to_numpy(float))
         kw.setdefault("wear_limit", run.truth.get("wear_limit", 3.5e-3))
         return cls(p, wear_model, inputs=inputs, measurements_data=data, truth=run.truth,
                    **kw)
@@ -270,6 +287,7 @@ class ClutchRobustModel(StateSpaceModel):
         ri = self.running_in if running_in is None else running_in
         return ClutchRobustModel(self.params, self.wear_model, noise=noise, prior=self.prior,
                                  temperature_dependent=td, running_in=ri,
+                                 thermal_input=self.thermal_input,
                                  wear_limit=self.wear_limit, hardness=self.hardness,
                                  K_prior=self._K_base, command=self.command,
                                  inputs=self.inputs, measurements_data=self.measurements,
@@ -299,10 +317,14 @@ class ClutchRobustModel(StateSpaceModel):
             return 0.0
         return self._scale * float(u["load"]) * float(u["sliding_distance"])
 
-    def _features(self, temps, engagements) -> tuple:
-        """(T - T_ref [K] or 0, exp(-n / run_in) or 0) of engagements (arrays)."""
-        dT = (np.asarray(temps, dtype=float) - self.prior.T_ref
-              if self.temperature_dependent else 0.0)
+    def _features(self, temps, engagements, ambient=None) -> tuple:
+        """(``dT`` [K] of the module Overview or 0, exp(-n / run_in) or 0) of engagements
+        (arrays; ``ambient`` [K] needed with ``thermal_input="rise"``)."""
+        dT = 0.0
+        if self.temperature_dependent:
+            dT = np.asarray(temps, dtype=float) - self.prior.T_ref
+            if self.thermal_input == "rise":
+                dT = dT - (np.asarray(ambient, dtype=float) - _AMBIENT_REF)
         ph = (np.exp(-np.asarray(engagements, dtype=float) / self.noise.run_in)
               if self.running_in else 0.0)
         return dT, ph
@@ -310,7 +332,13 @@ class ClutchRobustModel(StateSpaceModel):
     def _u_features(self, u: Inputs) -> tuple[float, float]:
         if not u:
             return 0.0, 0.0
-        dT, ph = self._features(u["temperature"], u.get("engagement", 0.0))
+        amb = None
+        if self.temperature_dependent and self.thermal_input == "rise":
+            if "ambient_temp" not in u:
+                raise KeyError("inputs lack 'ambient_temp' [K], which thermal_input='rise' "
+                               "needs")
+            amb = u["ambient_temp"]
+        dT, ph = self._features(u["temperature"], u.get("engagement", 0.0), amb)
         return float(dT), float(ph)
 
     def F(self, u: Inputs = None) -> np.ndarray:
@@ -391,7 +419,14 @@ class ClutchRobustModel(StateSpaceModel):
         cond = wear_conditions(us, self.params)
         gain = self._scale * cond.load * cond.sliding_distance
         eng = np.array([u.get("engagement", np.inf) for u in us], dtype=float)
-        dT, ph = self._features(cond.temperature, eng)
+        amb = None
+        if self.temperature_dependent and self.thermal_input == "rise":
+            try:
+                amb = np.array([u["ambient_temp"] for u in us], dtype=float)
+            except KeyError:
+                raise KeyError("inputs lack 'ambient_temp' [K], which thermal_input='rise' "
+                               "needs") from None
+        dT, ph = self._features(cond.temperature, eng, amb)
         if self.noise.K_walk > 0:
             steps = self.noise.K_walk * g.standard_normal((T, n))
             out[:, :, 1] = x[None, :, 1] + np.cumsum(steps, axis=0)

@@ -368,6 +368,11 @@ ROBUST_FORMS = {"running_in_K": (False, True), "thermal_K": (True, True)}
 #: Gauss-Hermite quadrature: name suffix -> (node in units of ``s``, quadrature weight)
 RUN_IN_NODES = {"_fast": (-math.sqrt(3.0), 1.0 / 6.0), "": (0.0, 2.0 / 3.0),
                 "_slow": (math.sqrt(3.0), 1.0 / 6.0)}
+#: what the temperature-dependent form's ``K_T`` multiplies: the engagement's rise of the
+#: plate temperature above the ambient, not the peak itself, so that the season does not
+#: enter the coefficient through it (the training fleets' marginal likelihood prefers it:
+#: +17, +10 and +16 over the peak on the fleets of seeds 11, 12 and 2024)
+THERMAL_INPUT = "rise"
 #: the units of the training fleet of ``"clutch_robust"`` (``settings["training_units"]``)
 TRAINING_UNITS = 8
 #: index of the training fleet's root seed under the study seed (never a study unit)
@@ -401,7 +406,8 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
         cases = [source.case(j, seed=root, fractions=PROJECTION_FRACTIONS)
                  for j in range(n_units)]
         models = [ClutchRobustModel.from_run(c.run, params=P.params, wear_model=P.wear_model,
-                                             command=P.command, wear_limit=source.wear_limit)
+                                             command=P.command, wear_limit=source.wear_limit,
+                                             thermal_input=THERMAL_INPUT)
                   for c in cases]
         if len(_LEARNED) >= 8:
             _LEARNED.clear()
@@ -482,29 +488,33 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
     :data:`ROBUST_FORMS`, each with the noise learned from a training fleet
     (:func:`training_fleet_noise`), averaged by marginal likelihood; the particle filter
     uses a Student-t likelihood (``settings["robust_df"]``, default 4) for the outliers.
-    With ``settings["seasonal_usage"]`` (default False) the future days' ambient follows the
-    training fleet's seasonal climate at the unit's inferred season
-    (:mod:`wearfilter.prognostics.climate`) instead of repeating the observed days'."""
+    With ``settings["seasonal_usage"]`` (default True; used where the training fleet has a
+    climate) the future days' ambient follows the training fleet's seasonal climate at the
+    unit's inferred season (:mod:`wearfilter.prognostics.climate`) instead of repeating the
+    observed days', and the projected load-distance follows the plate temperature with the
+    fleet's slope (:func:`ratio_slope`)."""
     from wearfilter.estimation import ClutchRobustModel
 
     if case.origin is None:
         raise ValueError("model 'clutch_robust' needs the case's source (ClutchSource.case)")
     n_train = int(settings.get("training_units", TRAINING_UNITS))
+    want_seasonal = settings.get("seasonal_usage", True)
+    if not isinstance(want_seasonal, (bool, np.bool_)):
+        raise ValueError(f"seasonal_usage = {want_seasonal!r}: expected true or false")
     key = ("clutch_robust", n_train)
+    learned = training_fleet_noise(case.origin, case.study_seed, n_train)
+    # the season and the temperature slope of the projection go together: the slope
+    # without the season's ambient would shrink the projection's error (its backtest
+    # sees the actual future days) while the scenarios repeat the history's days
+    seasonal = want_seasonal and learned["climate"] is not None
+    proj = learned["projection_seasonal" if seasonal else "projection"]
+    slope = learned["projection_slope"] if seasonal else 0.0
+    climate = learned["climate"] if seasonal else None
     if key not in case._cache:
-        learned = training_fleet_noise(case.origin, case.study_seed, n_train)
-        # the season and the temperature slope of the projection go together: the slope
-        # without the season's ambient would shrink the projection's error (its backtest
-        # sees the actual future days) while the scenarios repeat the history's days
-        seasonal = bool(settings.get("seasonal_usage")) and learned["climate"] is not None
-        case._cache[("projection", n_train)] = learned["projection_seasonal" if seasonal
-                                                       else "projection"]
-        case._cache[("projection_slope", n_train)] = (learned["projection_slope"]
-                                                      if seasonal else 0.0)
-        case._cache[("climate", n_train)] = learned["climate"] if seasonal else None
         P = preset(case.preset)
         base = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
-                                          command=P.command, wear_limit=case.wear_limit)
+                                          command=P.command, wear_limit=case.wear_limit,
+                                          thermal_input=THERMAL_INPUT)
         spreads = case._cache[("run_in_spread", n_train)] = dict(learned["run_in_spread"])
         forms = {}
         for name, (td, ri) in ROBUST_FORMS.items():
@@ -517,10 +527,7 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
                                 learned[name], w / len(ROBUST_FORMS))
         case._cache[key] = forms
     probs = []
-    slope = case._cache[("projection_slope", n_train)]
     for name, (model, learned, _) in case._cache[key].items():
-        proj = case._cache[("projection", n_train)]
-        climate = case._cache[("climate", n_train)]
 
         def future(k, belief, rng, model=model, proj=proj, climate=climate, slope=slope):
             shift, spread = proj.moments(k)
