@@ -78,19 +78,26 @@ def test_a_bias_the_fleet_shares_is_corrected():
     assert not fit_projection_error(lk, er, un).biased
 
 
-def test_future_usage_applies_the_learned_bias():
-    """The clutch forecast's future load-distance is scaled by exp(projection_mean): with the
-    same generator the scenarios' sliding distances are exactly 1.1 x those without."""
+def _realistic_case(n_engagements=300):
+    """A short realistic-world clutch case (seed 5, one prediction point at half its life)
+    and its robust model."""
     from wearfilter.estimation import ClutchRobustModel
     from wearfilter.evaluation import ClutchSource
     from wearfilter.world import World, preset
 
     P = preset("bench")
-    src = ClutchSource(n_runs=1, preset="bench", n_engagements=300,
+    src = ClutchSource(n_runs=1, preset="bench", n_engagements=n_engagements,
                        world=World.named("realistic", usage=P.missions))
     case = src.case(0, seed=5, fractions=(0.5,))
     model = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
                                        command=P.command, wear_limit=src.wear_limit)
+    return case, model
+
+
+def test_future_usage_applies_the_learned_bias():
+    """The clutch forecast's future load-distance is scaled by exp(projection_mean): with the
+    same generator the scenarios' sliding distances are exactly 1.1 x those without."""
+    case, model = _realistic_case()
     k = case.steps[0]
     base = {"calibrate_projection": True, "projection_sd": 0.03, "usage_scenarios": 3}
     a = case.future_usage(model, k, None, np.random.default_rng(1), base)
@@ -135,17 +142,9 @@ def test_projection_with_a_temperature_slope():
     load-distance, and the future engagements' sliding distances carry
     ratio exp(slope (start_temp - T_ref)) each (a colder start: more sliding, for a
     negative slope); the temperatures are untouched."""
-    from wearfilter.estimation import ClutchRobustModel
-    from wearfilter.evaluation import ClutchSource
     from wearfilter.evaluation.clutch_source import T_SLOPE_REF
-    from wearfilter.world import World, preset
 
-    P = preset("bench")
-    src = ClutchSource(n_runs=1, preset="bench", n_engagements=300,
-                       world=World.named("realistic", usage=P.missions))
-    case = src.case(0, seed=5, fractions=(0.5,))
-    model = ClutchRobustModel.from_run(case.run, params=P.params, wear_model=P.wear_model,
-                                       command=P.command, wear_limit=src.wear_limit)
+    case, model = _realistic_case()
     k = case.steps[0]
     lr, st, wl_p, _ = case.projection_ratios(model, k)
     slope = -0.007
@@ -168,13 +167,8 @@ def test_projection_with_a_temperature_slope():
 def test_seasonal_usage_setting_is_checked():
     """A method setting ``seasonal_usage`` that is not a boolean is refused with a one-line
     error naming it, before any training fleet is simulated."""
-    from wearfilter.evaluation import ClutchSource
     from wearfilter.evaluation.clutch_source import robust_problem
-    from wearfilter.world import World, preset
 
-    P = preset("bench")
-    src = ClutchSource(n_runs=1, preset="bench", n_engagements=50,
-                       world=World.named("realistic", usage=P.missions))
-    case = src.case(0, seed=5, fractions=(0.5,))
+    case, _ = _realistic_case(50)
     with pytest.raises(ValueError, match=r"^seasonal_usage = 'yes': expected true or false$"):
         robust_problem(case, {"seasonal_usage": "yes"}, "kf")
