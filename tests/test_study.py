@@ -344,3 +344,20 @@ def test_unit_level_coverage_error_and_pit_distance():
     assert _pit_ks([0.5]) == pytest.approx(0.5)
     u = (np.arange(1000) + 0.5) / 1000  # the most uniform sample: distance 1/(2n)
     assert _pit_ks(u) == pytest.approx(0.5 / 1000)
+
+
+def test_unit_records_keep_infinities_through_their_file():
+    """A unit file gives back what was written: +-inf survive (a resumed study equals a
+    fresh one, e.g. a constant-form projection error's infinite bandwidth), NaN is null
+    (missing) and the metrics' form (infinities as null) is unchanged."""
+    import json
+    import math
+
+    from wearfilter.evaluation.runner import _decode_floats, clean_json
+
+    rec = {"a": float("inf"), "b": [np.float64(-np.inf), 1.5, float("nan")], "c": "inf",
+           "d": {"__float__": 2}}
+    back = json.loads(json.dumps(clean_json(rec, keep_inf=True)), object_hook=_decode_floats)
+    assert back["a"] == math.inf and back["b"][0] == -math.inf and back["b"][1] == 1.5
+    assert back["b"][2] is None and back["c"] == "inf" and back["d"] == {"__float__": 2}
+    assert clean_json(rec)["a"] is None and clean_json(rec)["b"][0] is None

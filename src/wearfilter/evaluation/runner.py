@@ -157,7 +157,7 @@ def _load_done(out: Path, config: StudyConfig, indices: Sequence[int]) -> dict[i
         p = _unit_file(out, idx)
         if p.exists():
             try:
-                rec = json.loads(p.read_text())
+                rec = json.loads(p.read_text(), object_hook=_decode_floats)
             except (json.JSONDecodeError, UnicodeDecodeError):
                 continue  # cannot happen with atomic writes; recompute defensively
             if rec.get("run_key") == key:
@@ -246,7 +246,7 @@ def run_study(
         rec["run_key"] = key
         done[i] = rec
         if out is not None:
-            atomic_write_json(_unit_file(out, indices[i]), clean_json(rec))
+            atomic_write_json(_unit_file(out, indices[i]), clean_json(rec, keep_inf=True))
         bar.update(1)
 
     retried = 0
@@ -432,20 +432,33 @@ def _retryable(exc: BaseException) -> bool:
         "KilledWorker", "CommClosedError", "FutureCancelledError")
 
 
-def clean_json(obj):
-    """JSON-safe copy: NaN/inf -> None, numpy scalars -> Python."""
+def clean_json(obj, *, keep_inf: bool = False):
+    """JSON-safe copy: NaN -> None, numpy scalars -> Python; +-inf -> None, or with
+    ``keep_inf`` (the unit files, which a resumed study reads back) ``{"__float__": "inf"}``
+    and ``{"__float__": "-inf"}``, which :func:`_decode_floats` turns back into floats."""
     if isinstance(obj, dict):
-        return {str(k): clean_json(v) for k, v in obj.items()}
+        return {str(k): clean_json(v, keep_inf=keep_inf) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [clean_json(v) for v in obj]
+        return [clean_json(v, keep_inf=keep_inf) for v in obj]
     if isinstance(obj, (np.bool_, bool)):
         return bool(obj)
     if isinstance(obj, np.integer):
         return int(obj)
     if isinstance(obj, (float, np.floating)):
         v = float(obj)
-        return v if math.isfinite(v) else None
+        if math.isfinite(v):
+            return v
+        if keep_inf and math.isinf(v):
+            return {"__float__": "inf" if v > 0 else "-inf"}
+        return None
     return obj
+
+
+def _decode_floats(d: dict):
+    """``json.loads`` object hook: the infinities of :func:`clean_json` (``keep_inf``)."""
+    if len(d) == 1 and d.get("__float__") in ("inf", "-inf"):
+        return float(d["__float__"])
+    return d
 
 
 def _frame(rows: list[dict], columns: Sequence[str]) -> pd.DataFrame:
