@@ -218,7 +218,7 @@ class ClutchRobustModel(StateSpaceModel):
                  hardness: float = 1.0e9, K_prior: tuple[float, float] | None = None,
                  command=None, inputs: pd.DataFrame | None = None,
                  measurements_data: np.ndarray | None = None, truth: dict | None = None,
-                 prior_rng: RNGLike = PRIOR_SEED) -> None:
+                 prior_rng: RNGLike = PRIOR_SEED, _engagement: tuple | None = None) -> None:
         from wearfilter.clutch import ClutchParams, EngagementCommand
         from wearfilter.estimation.clutch_parts import wear_coefficient_prior
         from wearfilter.wear import MonteCarloArchard
@@ -237,9 +237,11 @@ class ClutchRobustModel(StateSpaceModel):
         self.wear_limit = check_positive("wear_limit", wear_limit, "m")
         self.hardness = check_positive("hardness", hardness, "Pa")
         self.inputs, self.measurements, self.truth = inputs, measurements_data, dict(truth or {})
-        self._eng = {p.name: p for p in self.wear_model.parameters.scoped("engagement")
-                     if p.name in ("scatter", "load_error", "distance_error")}
-        self._vm = relative_variance(self._eng)
+        if _engagement is None:  # the engagement noise and its relative variance V_m
+            eng = {p.name: p for p in self.wear_model.parameters.scoped("engagement")
+                   if p.name in ("scatter", "load_error", "distance_error")}
+            _engagement = (eng, relative_variance(eng))
+        self._eng, self._vm = _engagement
         self._scale = self.params.n_interfaces / (3.0 * self.hardness * self.params.face_area)
         if K_prior is None:
             K_prior = wear_coefficient_prior(self.wear_model, self.params, self.hardness,
@@ -282,7 +284,9 @@ class ClutchRobustModel(StateSpaceModel):
 
     def with_noise(self, noise: RobustNoise, *, temperature_dependent: bool | None = None,
                    running_in: bool | None = None) -> ClutchRobustModel:
-        """The same model and data with other noise intensities (or model form)."""
+        """The same model and data with other noise intensities (or model form); the wear
+        model's engagement noise and its moments are reused (the noise fit builds one model
+        per likelihood evaluation)."""
         td = self.temperature_dependent if temperature_dependent is None else temperature_dependent
         ri = self.running_in if running_in is None else running_in
         return ClutchRobustModel(self.params, self.wear_model, noise=noise, prior=self.prior,
@@ -291,7 +295,7 @@ class ClutchRobustModel(StateSpaceModel):
                                  wear_limit=self.wear_limit, hardness=self.hardness,
                                  K_prior=self._K_base, command=self.command,
                                  inputs=self.inputs, measurements_data=self.measurements,
-                                 truth=self.truth)
+                                 truth=self.truth, _engagement=(self._eng, self._vm))
 
     # -- prior ------------------------------------------------------------------------------
     def initial_belief(self) -> GaussianBelief:
