@@ -120,21 +120,19 @@ def test_ratio_slope_is_the_least_squares_slope_of_the_backtest(monkeypatch):
     y = -0.006 * x + 0.01 * rng.standard_normal(40)
     want = float(np.sum(x * y) / np.sum(x * x))
 
-    class _Case:
-        steps = (1,)
-
     def errors(y):
-        return lambda cases, models, b: (np.zeros(40), y - b * x, np.arange(40) // 5)
+        return lambda points, b: (np.zeros(40), y - b * x, np.arange(40) // 5)
 
     monkeypatch.setattr(cs, "_backtest_errors", errors(y))
-    assert cs.ratio_slope([_Case()], [None]) == pytest.approx(want, abs=2e-5)
+    assert cs.ratio_slope([None]) == pytest.approx(want, abs=2e-5)
     monkeypatch.setattr(cs, "_backtest_errors", errors(-0.05 * x))
-    assert cs.ratio_slope([_Case()], [None], bound=0.02) == pytest.approx(-0.02, abs=2e-5)
-    def flat(cases, models, b):  # least at exactly 0
+    assert cs.ratio_slope([None], bound=0.02) == pytest.approx(-0.02, abs=2e-5)
+    def flat(points, b):  # least at exactly 0
         return np.zeros(3), np.array([0.01, -0.01, 0.0]) + b * b, np.arange(3)
 
     monkeypatch.setattr(cs, "_backtest_errors", flat)
-    assert cs.ratio_slope([_Case()], [None]) == 0.0
+    assert cs.ratio_slope([None]) == 0.0
+    assert cs.ratio_slope([]) == 0.0  # no backtest point: no slope
 
 
 def test_projection_with_a_temperature_slope():

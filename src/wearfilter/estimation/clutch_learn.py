@@ -36,7 +36,7 @@ from dataclasses import dataclass, replace
 import numba
 import numpy as np
 
-from wearfilter.estimation.clutch_robust import _AMBIENT_REF, ClutchRobustModel, RobustNoise
+from wearfilter.estimation.clutch_robust import ClutchRobustModel, RobustNoise
 from wearfilter.estimation.kalman_core import DEFAULT_GATE
 from wearfilter.util.validate import check_int
 
@@ -93,9 +93,9 @@ def unit_arrays(model: ClutchRobustModel) -> tuple[np.ndarray, ...]:
         raise ValueError("model has no run attached: build it with ClutchRobustModel.from_run")
     u = model.inputs
     g = model._scale * u["load"].to_numpy(float) * u["sliding_distance"].to_numpy(float)
-    dT = u["temperature"].to_numpy(float) - model.prior.T_ref
-    if model.thermal_input == "rise":
-        dT = dT - (u["ambient_temp"].to_numpy(float) - _AMBIENT_REF)
+    dT = model.thermal_regressor(u["temperature"].to_numpy(float),
+                                 u["ambient_temp"].to_numpy(float)
+                                 if model.thermal_input == "rise" else None)
     hr = u["reading_temp"].to_numpy(float) - model.prior.T_cal
     hr = np.where(np.isfinite(hr), hr, 0.0)
     y = np.asarray(model.measurements, dtype=float)[:, 0]

@@ -321,14 +321,29 @@ class ClutchRobustModel(StateSpaceModel):
             return 0.0
         return self._scale * float(u["load"]) * float(u["sliding_distance"])
 
+    def thermal_regressor(self, temps, ambient=None) -> np.ndarray:
+        """``dT`` [K] of the module Overview at peak temperatures ``temps`` [K]: ``T - T_ref``,
+        or with ``thermal_input="rise"`` the rise above the ``ambient`` [K] minus
+        ``T_ref - 293.15 K``."""
+        dT = np.asarray(temps, dtype=float) - self.prior.T_ref
+        if self.thermal_input == "rise":
+            dT = dT - (np.asarray(ambient, dtype=float) - _AMBIENT_REF)
+        return dT
+
+    def _ambient(self, us: Sequence[Inputs]) -> np.ndarray | None:
+        """The inputs' ``ambient_temp`` [K] where the thermal regressor needs it, else None."""
+        if not (self.temperature_dependent and self.thermal_input == "rise"):
+            return None
+        try:
+            return np.array([u["ambient_temp"] for u in us], dtype=float)
+        except KeyError:
+            raise KeyError("inputs lack 'ambient_temp' [K], which thermal_input='rise' "
+                           "needs") from None
+
     def _features(self, temps, engagements, ambient=None) -> tuple:
         """(``dT`` [K] of the module Overview or 0, exp(-n / run_in) or 0) of engagements
         (arrays; ``ambient`` [K] needed with ``thermal_input="rise"``)."""
-        dT = 0.0
-        if self.temperature_dependent:
-            dT = np.asarray(temps, dtype=float) - self.prior.T_ref
-            if self.thermal_input == "rise":
-                dT = dT - (np.asarray(ambient, dtype=float) - _AMBIENT_REF)
+        dT = self.thermal_regressor(temps, ambient) if self.temperature_dependent else 0.0
         ph = (np.exp(-np.asarray(engagements, dtype=float) / self.noise.run_in)
               if self.running_in else 0.0)
         return dT, ph
@@ -336,13 +351,9 @@ class ClutchRobustModel(StateSpaceModel):
     def _u_features(self, u: Inputs) -> tuple[float, float]:
         if not u:
             return 0.0, 0.0
-        amb = None
-        if self.temperature_dependent and self.thermal_input == "rise":
-            if "ambient_temp" not in u:
-                raise KeyError("inputs lack 'ambient_temp' [K], which thermal_input='rise' "
-                               "needs")
-            amb = u["ambient_temp"]
-        dT, ph = self._features(u["temperature"], u.get("engagement", 0.0), amb)
+        amb = self._ambient([u])
+        dT, ph = self._features(u["temperature"], u.get("engagement", 0.0),
+                                None if amb is None else amb[0])
         return float(dT), float(ph)
 
     def F(self, u: Inputs = None) -> np.ndarray:
@@ -423,14 +434,7 @@ class ClutchRobustModel(StateSpaceModel):
         cond = wear_conditions(us, self.params)
         gain = self._scale * cond.load * cond.sliding_distance
         eng = np.array([u.get("engagement", np.inf) for u in us], dtype=float)
-        amb = None
-        if self.temperature_dependent and self.thermal_input == "rise":
-            try:
-                amb = np.array([u["ambient_temp"] for u in us], dtype=float)
-            except KeyError:
-                raise KeyError("inputs lack 'ambient_temp' [K], which thermal_input='rise' "
-                               "needs") from None
-        dT, ph = self._features(cond.temperature, eng, amb)
+        dT, ph = self._features(cond.temperature, eng, self._ambient(us))
         if self.noise.K_walk > 0:
             steps = self.noise.K_walk * g.standard_normal((T, n))
             out[:, :, 1] = x[None, :, 1] + np.cumsum(steps, axis=0)

@@ -292,32 +292,42 @@ class ClutchCase(Case):
         lr, st, wl_p, off = self.projection_ratios(model, k)
         if lr.size == 0:
             return 1.0, off, 0.0
-        w = np.exp(slope * (st - T_SLOPE_REF))
-        # the summed W L of the history right: sum(wl) = ratio * sum(wl_p * w)
-        return float(np.sum(np.exp(lr) * wl_p) / np.sum(wl_p * w)), off, float(slope)
+        # the summed W L of the history right: sum(wl) = ratio * sum(wl_p * factor)
+        ratio = float(np.sum(np.exp(lr) * wl_p) / np.sum(wl_p * slope_factor(slope, st)))
+        return ratio, off, float(slope)
 
 
 #: reference plate temperature [K] of the projection's temperature slope
 T_SLOPE_REF = 293.15
 
 
-def ratio_slope(cases, models, bound: float = 0.02) -> float:
+def slope_factor(slope: float, start_temp) -> np.ndarray | float:
+    """``exp(slope (T_s - T_SLOPE_REF))`` [-]: the projection's load-distance factor of
+    engagements starting at the table's plate temperatures ``start_temp`` [K] (1 at
+    ``slope = 0``)."""
+    if not slope:
+        return 1.0
+    return np.exp(slope * (np.asarray(start_temp, dtype=float) - T_SLOPE_REF))
+
+
+def ratio_slope(points, bound: float = 0.02) -> float:
     """The training fleet's temperature slope [1/K] of the projection's load-distance (see
     :meth:`ClutchCase.projection_calibration`): the one whose backtest projections of the
-    fleet's future load-distance (:func:`projection_error`'s errors, the run's actual future
-    schedule projected from each prediction point) have the least mean squared log error,
-    within ``[-bound, bound]``.  Chosen on what the forecasts need, the summed load-distance
-    of a future of hundreds of engagements, not on the per-engagement scatter: within a
-    day the plate's start temperature follows the idle times, over a life the season, and
-    the friction answers the two differently."""
+    fleet's future load-distance (the errors of :func:`_backtest_errors` at the
+    :func:`backtest_points`, the run's actual future schedule projected from each
+    prediction point) have the least mean squared log error, within ``[-bound, bound]``.
+    Chosen on what the forecasts need, the summed load-distance of a future of hundreds of
+    engagements, not on the per-engagement scatter: within a day the plate's start
+    temperature follows the idle times, over a life the season, and the friction answers
+    the two differently."""
     from scipy.optimize import minimize_scalar
 
-    def mse(b):
-        errs = _backtest_errors(cases, models, float(b))[1]
-        return float(np.mean(np.square(errs))) if len(errs) else 0.0
-
-    if not any(len(c.steps) for c in cases):
+    if not points:
         return 0.0
+
+    def mse(b):
+        return float(np.mean(np.square(_backtest_errors(points, float(b))[1])))
+
     res = minimize_scalar(mse, bounds=(-bound, bound), method="bounded",
                           options={"xatol": 1e-5})
     return float(res.x) if mse(res.x) < mse(0.0) else 0.0
@@ -331,9 +341,7 @@ def _corrected(inputs: pd.DataFrame, fix) -> pd.DataFrame:
     if fix is None:
         return inputs
     ratio, offset, slope = fix
-    factor = ratio
-    if slope:
-        factor = ratio * np.exp(slope * (inputs["start_temp"].to_numpy(float) - T_SLOPE_REF))
+    factor = ratio * (slope_factor(slope, inputs["start_temp"]) if slope else 1.0)
     return inputs.assign(sliding_distance=inputs["sliding_distance"] * factor,
                          temperature=inputs["temperature"] + offset)
 
@@ -416,9 +424,10 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
                                      random_run_in=ri and many)
                    for name, (td, ri) in ROBUST_FORMS.items()}
         learned["run_in_spread"] = {name: learned[name].run_in_spread for name in ROBUST_FORMS}
-        learned["projection"] = projection_error(cases, models)
-        learned["projection_slope"] = slope = ratio_slope(cases, models)
-        learned["projection_seasonal"] = projection_error(cases, models, slope)
+        points = backtest_points(cases, models)
+        learned["projection"] = projection_error(points)
+        learned["projection_slope"] = slope = ratio_slope(points)
+        learned["projection_seasonal"] = projection_error(points, slope)
         days = [daily_ambient(c.run.engagements["idle_time"], c.run.engagements["ambient_temp"])
                 for c in cases]
         days = [d for d in days if d.size >= 4]  # a season needs a few days at least
@@ -429,28 +438,28 @@ def training_fleet_noise(source: ClutchSource, seed: int, n_units: int = TRAININ
 
 #: the prediction points (fractions of life) of the projection backtest on the training fleet
 PROJECTION_FRACTIONS = (0.2, 0.4, 0.6, 0.8, 0.9)
-def projection_error(cases, models, slope: float = 0.0) -> ProjectionError:
+def projection_error(points, slope: float = 0.0) -> ProjectionError:
     """The :class:`ProjectionError` of the calibrated projection on a training fleet, fitted
-    to the errors of :func:`_backtest_errors` (with the temperature ``slope`` [1/K]).  The
-    forecasts draw one log-normal factor of ``sd(k)`` per usage scenario, so the table's
-    own error enters the RUL distribution."""
-    return fit_projection_error(*_backtest_errors(cases, models, slope))
+    to the errors of :func:`_backtest_errors` at the :func:`backtest_points` (with the
+    temperature ``slope`` [1/K]).  The forecasts draw one log-normal factor of ``sd(k)``
+    per usage scenario, so the table's own error enters the RUL distribution."""
+    return fit_projection_error(*_backtest_errors(points, slope))
 
 
-def _backtest_errors(cases, models, slope: float = 0.0):
-    """``(log k, error, unit)`` of the projection backtest on a training fleet: at each
-    prediction point ``k`` of each case, the run's actual future schedule is projected
-    through the conditions table, corrected by :meth:`ClutchCase.projection_calibration`
-    of its history (with ``slope``), and the log of the measured over the projected summed
-    ``W L`` of the rest of the life is the error."""
-    log_k, errs, unit = [], [], []
+def backtest_points(cases, models) -> list[tuple]:
+    """The projection backtest's points on a training fleet: at each prediction point ``k``
+    of each case (10 or more engagements before its end), the run's actual future schedule
+    projected through the conditions table from the wear then; per point ``(log k, unit,
+    case, model, k, start_temp, wl_p, wl)``: the table's start temperatures [K] and
+    projected load-distances [N m] of the future engagements and the measured summed
+    load-distance of the rest of the life [N m].  Projected once, whatever the slope."""
+    points = []
     for u, (case, model) in enumerate(zip(cases, models)):
         e = case.run.engagements
         life = int(case.life)
         for k in case.steps:
             if life - k < 10:
                 continue
-            ratio, _, _ = case.projection_calibration(model, k, slope)
             fut = e.iloc[k:life]
             sched = pd.DataFrame({"rpm": fut["rpm_cmd"].to_numpy(float),
                                   "idle_time": fut["idle_time"].to_numpy(float),
@@ -461,13 +470,25 @@ def _backtest_errors(cases, models, slope: float = 0.0):
             proj = model.table.project(sched, start_temp=float(fut["start_temp"].iloc[0]),
                                        wear=wear, wear_coefficient=float(model.K_prior[0]),
                                        hardness=model.hardness)
-            fac = ratio * np.exp(slope * (proj["start_temp"].to_numpy(float) - T_SLOPE_REF))
-            wl_p = float(np.sum(fac * proj["normal_load"] * proj["sliding_distance"]))
             uu = model.inputs.iloc[k:life]
-            wl = float(np.sum(uu["load"] * uu["sliding_distance"]))
-            log_k.append(math.log(k))
-            errs.append(math.log(wl / wl_p))
-            unit.append(u)
+            points.append((math.log(k), u, case, model, int(k),
+                           proj["start_temp"].to_numpy(float),
+                           (proj["normal_load"] * proj["sliding_distance"]).to_numpy(float),
+                           float(np.sum(uu["load"] * uu["sliding_distance"]))))
+    return points
+
+
+def _backtest_errors(points, slope: float = 0.0):
+    """``(log k, error, unit)`` of the projection backtest: at each of the
+    :func:`backtest_points` the projection corrected by
+    :meth:`ClutchCase.projection_calibration` of its history (with ``slope``), and the log
+    of the measured over the projected summed ``W L`` of the rest of the life the error."""
+    log_k, errs, unit = [], [], []
+    for lk, u, case, model, k, st, wl_p, wl in points:
+        ratio, _, _ = case.projection_calibration(model, k, slope)
+        log_k.append(lk)
+        errs.append(math.log(wl / (ratio * float(np.sum(slope_factor(slope, st) * wl_p)))))
+        unit.append(u)
     return log_k, errs, unit
 
 
@@ -527,7 +548,7 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
                                 learned[name], w / len(ROBUST_FORMS))
         case._cache[key] = forms
     probs = []
-    for name, (model, learned, _) in case._cache[key].items():
+    for name, (model, fit, _) in case._cache[key].items():
 
         def future(k, belief, rng, model=model, proj=proj, climate=climate, slope=slope):
             shift, spread = proj.moments(k)
@@ -537,7 +558,7 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
                  "projection_mean": shift, "projection_slope": slope, "climate": climate,
                  **settings})
 
-        diag = {f"{name}_{k}": v for k, v in learned.noise.as_dict().items()
+        diag = {f"{name}_{k}": v for k, v in fit.noise.as_dict().items()
                 if k in ("K_walk", "bias_walk", "stroke_sd")}
         diag["projection_sd"] = proj.pooled
         diag["projection_slope"] = slope
