@@ -14,7 +14,13 @@ from wearfilter.estimation.beliefs import (
     SigmaPoints,
     default_state_names,
 )
-from wearfilter.estimation.clutch_learn import LearnedNoise, learn_noise, learn_run_in_spread
+from wearfilter.estimation.clutch_learn import (
+    LearnedNoise,
+    RunInRatio,
+    learn_noise,
+    learn_run_in_ratio,
+    learn_run_in_spread,
+)
 from wearfilter.estimation.clutch_model import WEAR_INPUTS, ClutchWearModel
 from wearfilter.estimation.clutch_robust import ClutchRobustModel, RobustNoise, RobustPrior
 from wearfilter.estimation.covariance import check_cov, psd_sqrt
@@ -90,6 +96,8 @@ __all__ = [
     "RobustPrior",
     "learn_noise",
     "learn_run_in_spread",
+    "learn_run_in_ratio",
+    "RunInRatio",
     "LearnedNoise",
     "WEAR_INPUTS",
     "kf_predict",

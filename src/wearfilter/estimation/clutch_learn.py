@@ -38,13 +38,59 @@ import numpy as np
 
 from wearfilter.estimation.clutch_robust import ClutchRobustModel, RobustNoise
 from wearfilter.estimation.kalman_core import DEFAULT_GATE
-from wearfilter.util.validate import check_int
+from wearfilter.util.validate import check_int, check_positive
 
-__all__ = ["learn_noise", "LearnedNoise", "unit_loglik", "unit_arrays", "learn_run_in_spread"]
+__all__ = ["learn_noise", "LearnedNoise", "unit_loglik", "unit_arrays", "learn_run_in_spread",
+           "learn_run_in_ratio", "RunInRatio"]
 
 _LOG_2PI = math.log(2.0 * math.pi)
 #: bounds of the log-intensities (K_walk and bias_walk relative to their scales)
 _LOG_BOUNDS = (-12.0, 3.0)
+
+
+@dataclass(frozen=True)
+class RunInRatio:
+    """The running-in excess of a training fleet's units as a share of their coefficient,
+    ``rho_u = K_run,u / K_u``, against their time constant: ``rho = a + b (log run_in -
+    c)`` fitted by least squares (:func:`learn_run_in_ratio`).  In the protective-layer
+    picture a unit whose layer forms fast (short ``run_in``) also protects more, so it
+    runs in with a larger excess.
+
+    Attributes
+    ----------
+    intercept, slope : float [-]
+        ``a`` and ``b`` (per unit of ``log run_in``).
+    centre : float [-]
+        ``c``, the mean of the units' ``log run_in``.
+    resid_var : float [-]
+        Residual variance of ``rho`` on ``dof`` degrees of freedom.
+    n_units : int
+        Units of the fit.
+    sxx : float [-]
+        Sum of squares of the units' ``log run_in`` about ``c``.
+    dof : int
+        ``n_units - 2`` (with 2 units, or all at one time constant: the slope is 0 and
+        ``n_units - 1``).
+    """
+
+    intercept: float
+    slope: float
+    centre: float
+    resid_var: float
+    n_units: int
+    sxx: float
+    dof: int
+
+    def at(self, run_in: float) -> tuple[float, float]:
+        """Predictive mean and sd of a new unit's ``rho`` at time constant ``run_in``
+        [engagements]: the fit's value, and ``sqrt(resid_var (1 + 1/n + (x - c)^2 / sxx))``
+        times ``sqrt(nu / (nu - 2))`` (``nu = max(dof, 3)``, the variance of a Student-t
+        law: a few units estimate the residual variance roughly)."""
+        x = math.log(check_positive("run_in", run_in, "engagements")) - self.centre
+        lever = x * x / self.sxx if self.dof == self.n_units - 2 else 0.0
+        nu = max(self.dof, 3)
+        var = self.resid_var * (1.0 + 1.0 / self.n_units + lever) * nu / (nu - 2.0)
+        return self.intercept + self.slope * x, math.sqrt(var)
 
 
 @dataclass(frozen=True)
@@ -67,6 +113,9 @@ class LearnedNoise:
     run_in_spread : float [-]
         With ``random_run_in``: the predictive sd of a new unit's ``log run_in`` at the
         learned intensities (the value :func:`learn_run_in_spread` gives); 0 otherwise.
+    run_in_ratio : RunInRatio or None
+        With ``random_run_in``: the running-in excess as a share of the coefficient against
+        the time constant (:func:`learn_run_in_ratio`); None otherwise.
     """
 
     noise: RobustNoise
@@ -77,6 +126,7 @@ class LearnedNoise:
     running_in: bool = True
     unit_run_in: tuple = ()
     run_in_spread: float = 0.0
+    run_in_ratio: RunInRatio | None = None
 
     def as_dict(self) -> dict:
         return {**self.noise.as_dict(), "loglik": self.loglik, "n_units": self.n_units,
@@ -117,7 +167,8 @@ def _kf_loglik(g, dT, hr, y, n, x0, P0, km, vm, qK2, qb2, R, td, tau, gate
         # predict: x = F x, P = F P F' + Q (F = I + e_0 (g e_1 + g dT e_2 + g ph e_5)')
         f1 = g[t]
         f2 = g[t] * dT[t] if td else 0.0
-        f5 = g[t] * math.exp(-n[t] / tau) if tau > 0.0 else 0.0
+        e5 = math.exp(-n[t] / tau) if tau > 0.0 else 0.0
+        f5 = g[t] * e5
         x[0] += f1 * x[1] + f2 * x[2] + f5 * x[5]
         for j in range(d):
             row[j] = P[0, j] + f1 * P[1, j] + f2 * P[2, j] + f5 * P[5, j]
@@ -126,7 +177,7 @@ def _kf_loglik(g, dT, hr, y, n, x0, P0, km, vm, qK2, qb2, R, td, tau, gate
             P[0, j] = row[j]
             P[j, 0] = row[j]
         P[0, 0] = p00
-        k = km + (x0[2] * dT[t] if td else 0.0)
+        k = km + (x0[2] * dT[t] if td else 0.0) + x0[5] * e5
         k = max(k, 0.0)
         P[0, 0] += g[t] * g[t] * k * k * vm
         P[1, 1] += qK2
@@ -240,7 +291,7 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
                    options={"maxfev": int(max_evals), "xatol": 1e-3, "fatol": 1e-3,
                             "initial_simplex": x0 + np.vstack([np.zeros(x0.size),
                                                                np.eye(x0.size)])})
-    noise, loglik, taus, spread = _noise(res.x, k_ref), -float(res.fun), (), 0.0
+    noise, loglik, taus, spread, ratio = _noise(res.x, k_ref), -float(res.fun), (), 0.0, None
     if random_run_in:
         theta = np.asarray(res.x[:4], dtype=float)
         for _ in range(sweeps):
@@ -264,9 +315,43 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
         centre, spread = _random_effects(xs, ses)
         noise, taus = replace(noise, run_in=math.exp(centre)), tuple(float(v) for v in
                                                                     np.exp(xs))
+        ratio = learn_run_in_ratio(ms, noise, taus, gate=gate)
     n_read = int(sum(np.isfinite(a[3]).sum() for a in arrays))
     return LearnedNoise(noise, loglik, len(ms), n_read, temperature_dependent, running_in,
-                        taus, spread)
+                        taus, spread, ratio)
+
+
+def learn_run_in_ratio(models: Sequence[ClutchRobustModel], noise: RobustNoise,
+                       run_in: Sequence[float], *, gate: float = DEFAULT_GATE) -> RunInRatio:
+    """The :class:`RunInRatio` of a training fleet: each unit filtered to its end (the
+    Kalman filter on its whole record, the unit's own time constant ``run_in[u]``
+    [engagements], the other intensities of ``noise``, the models' form and an
+    uncoupled prior) gives ``rho_u`` = the posterior mean of ``K_run`` over that of ``K``;
+    the line is their least-squares fit on ``log run_in``."""
+    from wearfilter.estimation.kalman import KalmanFilter
+
+    if len(models) != len(run_in) or len(models) < 2:
+        raise ValueError(f"models has {len(models)} unit(s) and run_in {len(run_in)}: "
+                         "expected the same number, at least 2")
+    rho = []
+    for m, tau in zip(models, run_in):
+        mm = m.with_noise(replace(noise, run_in=float(tau)), running_in=True,
+                          prior=replace(m.prior, K_run_ratio=None))
+        mean = KalmanFilter(mm, gate=gate).run(
+            np.asarray(mm.measurements), mm.inputs.to_dict("records"), quantiles=None
+        ).belief.mean
+        rho.append(float(mean[5] / mean[1]) if mean[1] > 0 else math.nan)
+    rho, x = np.asarray(rho), np.log(np.asarray(run_in, dtype=float))
+    if not np.all(np.isfinite(rho)):
+        raise ValueError("a training unit's posterior coefficient is not positive: no "
+                         "running-in ratio")
+    n, c = rho.size, float(x.mean())
+    sxx = float(np.sum((x - c) ** 2))
+    fit_slope = n > 2 and sxx > 0
+    slope = float(np.sum((x - c) * (rho - rho.mean())) / sxx) if fit_slope else 0.0
+    resid = rho - rho.mean() - slope * (x - c)
+    dof = n - 2 if fit_slope else n - 1
+    return RunInRatio(float(rho.mean()), slope, c, float(resid @ resid) / dof, n, sxx, dof)
 
 
 #: bounds of a unit's running-in time constant in :func:`learn_run_in_spread` [engagements]

@@ -21,7 +21,10 @@ Overview
   the reading, a static parameter;
 * ``K_run`` [-] -- the excess coefficient of running-in (before a protective layer has
   formed), decaying as ``exp(-n / run_in)`` with the engagement count ``n``, a static
-  parameter (0 and no variance without running-in, ``running_in=False``).
+  parameter (0 and no variance without running-in, ``running_in=False``); by default
+  independent of ``K`` with mean 0, or a share of the unit's own coefficient (``K_run =
+  rho K``, ``RobustPrior.K_run_ratio``: the studies' choice, the share's law learned on
+  the training fleet at each time constant, see ``docs/estimation.md``).
 
 Transition (engagement ``k``, Archard gain ``g_k = N_if W L / (3 H0 A_face)``)::
 
@@ -133,7 +136,16 @@ class RobustPrior:
         Prior sd of ``K_T`` relative to the prior mean of ``K`` (0.01: a coefficient that may
         change by about 1 % per kelvin).
     K_run_rel_sd : float [-]
-        Prior sd of the running-in excess ``K_run`` relative to the prior mean of ``K``.
+        Prior sd of the running-in excess ``K_run`` relative to the prior mean of ``K``
+        (with ``K_run_ratio``: the sd of the ratio ``K_run / K``).
+    K_run_ratio : float or None [-]
+        None (the default): ``K_run`` is independent of ``K``, mean 0.  A value ``r``: the
+        excess is a share of the unit's own coefficient, ``K_run = rho K`` with ``rho ~
+        N(r, K_run_rel_sd^2)`` independent of ``K`` (a unit that wears faster runs in with a
+        larger excess); the Gaussian view carries its two moments, ``E K_run = r E K``,
+        ``cov(K, K_run) = r var K``, ``var K_run = r^2 var K + K_run_rel_sd^2 E K^2``
+        (the value a training fleet gives: :func:`~wearfilter.estimation.learn_noise`'s
+        ``run_in_ratio``).
     bias_sd : float [m]
         Prior sd of the initial calibration offset.
     expansion_mean, expansion_sd : float [m/K]
@@ -146,6 +158,7 @@ class RobustPrior:
 
     K_T_rel_sd: float = 0.01
     K_run_rel_sd: float = 0.5
+    K_run_ratio: float | None = None
     bias_sd: float = 50e-6
     expansion_mean: float = 0.0
     expansion_sd: float = 3e-6
@@ -155,6 +168,8 @@ class RobustPrior:
     def __post_init__(self) -> None:
         check_nonnegative("K_T_rel_sd", self.K_T_rel_sd, "1/K")
         check_nonnegative("K_run_rel_sd", self.K_run_rel_sd, "-")
+        if self.K_run_ratio is not None:
+            check_finite("K_run_ratio", self.K_run_ratio, "-")
         check_nonnegative("bias_sd", self.bias_sd, "m")
         check_finite("expansion_mean", self.expansion_mean, "m/K")
         check_nonnegative("expansion_sd", self.expansion_sd, "m/K")
@@ -252,9 +267,15 @@ class ClutchRobustModel(StateSpaceModel):
         self.K_prior = (km, ks)
         pr = self.prior
         kt_sd = pr.K_T_rel_sd * km if self.temperature_dependent else 0.0
-        kr_sd = pr.K_run_rel_sd * km if self.running_in else 0.0
+        coupled = self.running_in and pr.K_run_ratio is not None
+        kr_sd = pr.K_run_rel_sd * km if self.running_in and not coupled else 0.0
         mean = np.array([0.0, km, 0.0, 0.0, pr.expansion_mean, 0.0])
         cov = np.diag(np.square([0.0, ks, kt_sd, pr.bias_sd, pr.expansion_sd, kr_sd]))
+        if coupled:  # K_run = rho K, rho ~ N(r, sd^2) independent of K: its two moments
+            r, sr = pr.K_run_ratio, pr.K_run_rel_sd
+            mean[5] = r * km
+            cov[1, 5] = cov[5, 1] = r * ks * ks
+            cov[5, 5] = r * r * ks * ks + sr * sr * (km * km + ks * ks)
         self._belief0 = GaussianBelief(mean, cov, ROBUST_STATES)
         # K is regularised with the static parameters too: its random walk is slow (the
         # learned ~1e-7 per engagement), and without the Liu-West kernel the particle
@@ -283,13 +304,15 @@ class ClutchRobustModel(StateSpaceModel):
                    **kw)
 
     def with_noise(self, noise: RobustNoise, *, temperature_dependent: bool | None = None,
-                   running_in: bool | None = None) -> ClutchRobustModel:
-        """The same model and data with other noise intensities (or model form); the wear
-        model's engagement noise and its moments are reused (the noise fit builds one model
-        per likelihood evaluation)."""
+                   running_in: bool | None = None,
+                   prior: RobustPrior | None = None) -> ClutchRobustModel:
+        """The same model and data with other noise intensities (or model form, or prior);
+        the wear model's engagement noise and its moments are reused (the noise fit builds
+        one model per likelihood evaluation)."""
         td = self.temperature_dependent if temperature_dependent is None else temperature_dependent
         ri = self.running_in if running_in is None else running_in
-        return ClutchRobustModel(self.params, self.wear_model, noise=noise, prior=self.prior,
+        prior = self.prior if prior is None else prior
+        return ClutchRobustModel(self.params, self.wear_model, noise=noise, prior=prior,
                                  temperature_dependent=td, running_in=ri,
                                  thermal_input=self.thermal_input,
                                  wear_limit=self.wear_limit, hardness=self.hardness,
@@ -303,16 +326,21 @@ class ClutchRobustModel(StateSpaceModel):
 
     def sample_initial(self, n: int, *, rng: RNGLike = None) -> np.ndarray:
         """Initial cloud: wear 0, log-normal ``K`` with the prior mean and sd, Gaussian
-        ``K_T``, bias, expansion and ``K_run``."""
+        ``K_T``, bias, expansion and ``K_run`` (with ``prior.K_run_ratio``: ``K_run = rho K``,
+        ``rho`` Gaussian)."""
         g = as_generator(rng)
         n = check_int("n", n, 1)
         km, ks = self.K_prior
         s = math.sqrt(math.log1p((ks / km) ** 2))
         sd = np.sqrt(np.diag(self._belief0.cov))
         z = g.standard_normal((n, 4))
-        return np.column_stack([np.zeros(n), g.lognormal(math.log(km) - 0.5 * s * s, s, n),
-                                sd[2] * z[:, 0], sd[3] * z[:, 1],
-                                self.prior.expansion_mean + sd[4] * z[:, 2], sd[5] * z[:, 3]])
+        K = g.lognormal(math.log(km) - 0.5 * s * s, s, n)
+        if self.running_in and self.prior.K_run_ratio is not None:
+            k_run = (self.prior.K_run_ratio + self.prior.K_run_rel_sd * z[:, 3]) * K
+        else:
+            k_run = sd[5] * z[:, 3]
+        return np.column_stack([np.zeros(n), K, sd[2] * z[:, 0], sd[3] * z[:, 1],
+                                self.prior.expansion_mean + sd[4] * z[:, 2], k_run])
 
     # -- process ----------------------------------------------------------------------------
     def _gain(self, u: Inputs) -> float:

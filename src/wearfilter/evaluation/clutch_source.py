@@ -513,16 +513,22 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
     climate) the future days' ambient follows the training fleet's seasonal climate at the
     unit's inferred season (:mod:`wearfilter.prognostics.climate`) instead of repeating the
     observed days', and the projected load-distance follows the plate temperature with the
-    fleet's slope (:func:`ratio_slope`)."""
+    fleet's slope (:func:`ratio_slope`).  With ``settings["coupled_run_in"]`` (default
+    True) each time constant's running-in excess is a share of the unit's coefficient with
+    the prior the training fleet gives at that time constant
+    (:class:`~wearfilter.estimation.RunInRatio`); false: independent of ``K``, mean 0."""
     from wearfilter.estimation import ClutchRobustModel
 
     if case.origin is None:
         raise ValueError("model 'clutch_robust' needs the case's source (ClutchSource.case)")
     n_train = int(settings.get("training_units", TRAINING_UNITS))
-    want_seasonal = settings.get("seasonal_usage", True)
-    if not isinstance(want_seasonal, (bool, np.bool_)):
-        raise ValueError(f"seasonal_usage = {want_seasonal!r}: expected true or false")
-    key = ("clutch_robust", n_train)
+    flags = {}
+    for name in ("seasonal_usage", "coupled_run_in"):
+        flags[name] = settings.get(name, True)
+        if not isinstance(flags[name], (bool, np.bool_)):
+            raise ValueError(f"{name} = {flags[name]!r}: expected true or false")
+    want_seasonal, coupled = flags["seasonal_usage"], bool(flags["coupled_run_in"])
+    key = ("clutch_robust", n_train, coupled)
     learned = training_fleet_noise(case.origin, case.study_seed, n_train)
     # the season and the temperature slope of the projection go together: the slope
     # without the season's ambient would shrink the projection's error (its backtest
@@ -540,11 +546,17 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
         forms = {}
         for name, (td, ri) in ROBUST_FORMS.items():
             noise, spread = learned[name].noise, spreads[name]
+            ratio = learned[name].run_in_ratio if coupled and ri else None
             variants = RUN_IN_NODES if ri and spread > 0 else {"": (0.0, 1.0)}
             for suffix, (z, w) in variants.items():
                 vname = name + suffix
                 nz = dataclasses.replace(noise, run_in=noise.run_in * math.exp(z * spread))
-                forms[vname] = (base.with_noise(nz, temperature_dependent=td, running_in=ri),
+                pr = base.prior
+                if ratio is not None:  # the excess's share of K at this time constant
+                    r, r_sd = ratio.at(nz.run_in)
+                    pr = dataclasses.replace(pr, K_run_ratio=r, K_run_rel_sd=r_sd)
+                forms[vname] = (base.with_noise(nz, temperature_dependent=td, running_in=ri,
+                                                prior=pr),
                                 learned[name], w / len(ROBUST_FORMS))
         case._cache[key] = forms
     probs = []
@@ -560,6 +572,8 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
 
         diag = {f"{name}_{k}": v for k, v in fit.noise.as_dict().items()
                 if k in ("K_walk", "bias_walk", "stroke_sd")}
+        if model.prior.K_run_ratio is not None:
+            diag[f"{name}_run_in_ratio"] = model.prior.K_run_ratio
         diag["projection_sd"] = proj.pooled
         diag["projection_slope"] = slope
         diag["projection_bandwidth"] = proj.bandwidth
