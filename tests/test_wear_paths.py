@@ -139,8 +139,11 @@ def test_substream_blocks_do_not_depend_on_the_other_paths():
 
 
 def test_vectorised_exp_is_within_one_ulp():
-    """The block exp of the log-normal scatter is within 1 ulp of numpy's exp over
-    [-745, 710] (beyond EXP_SAFE it is math.exp itself), with exact values at 0."""
+    """The block exp of the log-normal scatter is within 1 ulp of the C library's exp
+    (``math.exp``, glibc's, correctly rounded in nearly every case) over [-745, 710] (beyond
+    EXP_SAFE it is math.exp itself), with exact values at 0.  Not numpy's exp: its SIMD
+    kernels differ by CPU (numpy 1.26 with AVX-512 is itself up to 1 ulp from libm's, and
+    2 ulp from ours in a few of 200,000 points)."""
     import numba
 
     @numba.njit
@@ -157,8 +160,9 @@ def test_vectorised_exp_is_within_one_ulp():
     g = np.random.default_rng(0)
     for lim in (1.0, 30.0, 700.0):
         x = g.uniform(-lim, lim, 200_000)
-        y, ref = block_exp(x), np.exp(x)
+        y, ref = block_exp(x), np.array([math.exp(v) for v in x])
         assert np.max(np.abs(y - ref) / np.spacing(ref)) <= 1.0
     edge = np.array([0.0, -0.0, 699.9, -699.9, 705.0, -740.0, 709.7])
     np.testing.assert_array_equal(block_exp(edge)[:2], 1.0)
-    assert np.all(np.abs(block_exp(edge) - np.exp(edge)) <= np.spacing(np.exp(edge)))
+    ref = np.array([math.exp(v) for v in edge])
+    assert np.all(np.abs(block_exp(edge) - ref) <= np.spacing(ref))
