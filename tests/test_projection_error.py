@@ -113,7 +113,7 @@ def test_ratio_slope_is_the_least_squares_slope_of_the_backtest(monkeypatch):
     """With backtest errors linear in the slope, e_i(b) = y_i - b x_i, the chosen slope is
     the least-squares one, sum(x y) / sum(x^2), to the optimiser's tolerance; one beyond
     the bound gives the bound; and a slope that does not beat 0 is not taken."""
-    import wearfilter.evaluation.clutch_source as cs
+    import wearfilter.evaluation.clutch_backtest as cs
 
     rng = np.random.default_rng(4)
     x = rng.normal(0.0, 5.0, 40)
@@ -140,7 +140,7 @@ def test_projection_with_a_temperature_slope():
     load-distance, and the future engagements' sliding distances carry
     ratio exp(slope (start_temp - T_ref)) each (a colder start: more sliding, for a
     negative slope); the temperatures are untouched."""
-    from wearfilter.evaluation.clutch_source import T_SLOPE_REF
+    from wearfilter.evaluation.clutch_backtest import T_SLOPE_REF
 
     case, model = _realistic_case()
     k = case.steps[0]
