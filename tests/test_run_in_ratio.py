@@ -4,6 +4,7 @@ and its law over a training fleet (``learn_run_in_ratio``, ``RunInRatio``)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -116,6 +117,27 @@ def test_learn_noise_carries_the_ratio_only_with_random_run_in():
     r = rand.run_in_ratio
     assert r.n_units == 3 and r.slope < 0  # faster running-in, larger excess
     assert 0.4 < r.intercept < 0.7
+    # the intensities refitted under the coupled prior (time constants held) are at least
+    # as likely under it as the uncoupled fit's, and keep the fleet's centre
+    from wearfilter.estimation.clutch_learn import unit_loglik
+
+    assert shared.coupled_noise is None and math.isnan(shared.coupled_loglik)
+    c = rand.coupled_noise
+    assert c.run_in == rand.noise.run_in
+    at_start = 0.0
+    for m, tau in zip(units, rand.unit_run_in):
+        rr, sd = r.at(tau)
+        mm = m.with_noise(replace(rand.noise, run_in=tau), temperature_dependent=False,
+                          running_in=True,
+                          prior=replace(m.prior, K_run_ratio=rr, K_run_rel_sd=sd))
+        at_start += unit_loglik(mm)
+    assert rand.coupled_loglik >= at_start - 1e-9
+    refit = sum(unit_loglik(m.with_noise(replace(c, run_in=tau), temperature_dependent=False,
+                                         running_in=True,
+                                         prior=replace(m.prior, K_run_ratio=r.at(tau)[0],
+                                                       K_run_rel_sd=r.at(tau)[1])))
+                for m, tau in zip(units, rand.unit_run_in))
+    assert refit == pytest.approx(rand.coupled_loglik, rel=1e-9)
 
 
 def test_robust_problem_couples_each_time_constant_with_its_ratio():
@@ -139,6 +161,10 @@ def test_robust_problem_couples_each_time_constant_with_its_ratio():
         r, sd = learned[form].run_in_ratio.at(prob.model.noise.run_in)
         assert prob.model.prior.K_run_ratio == pytest.approx(r, rel=1e-12)
         assert prob.model.prior.K_run_rel_sd == pytest.approx(sd, rel=1e-12)
+        assert prob.model.noise.K_walk == learned[form].coupled_noise.K_walk
     off = robust_problem(case, {"training_units": 3, "coupled_run_in": False}, "kf")
     assert all(p.model.prior.K_run_ratio is None for p in off.problems)
     assert all(p.model.prior.K_run_rel_sd == 0.5 for p in off.problems)
+    for name, prob in zip(off.names, off.problems):
+        form = name.removesuffix("_fast").removesuffix("_slow")
+        assert prob.model.noise.K_walk == learned[form].noise.K_walk

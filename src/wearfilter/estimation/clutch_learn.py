@@ -116,6 +116,13 @@ class LearnedNoise:
     run_in_ratio : RunInRatio or None
         With ``random_run_in``: the running-in excess as a share of the coefficient against
         the time constant (:func:`learn_run_in_ratio`); None otherwise.
+    coupled_noise : RobustNoise or None
+        With ``random_run_in``: the intensities refitted (the time constants held) with
+        each unit's excess coupled to its coefficient, ``RobustPrior.K_run_ratio`` and
+        ``K_run_rel_sd`` from ``run_in_ratio`` at the unit's own time constant (the prior
+        of the forms that use the ratio); ``run_in`` the fleet's centre.  None otherwise.
+    coupled_loglik : float
+        The training fleet's log-likelihood at ``coupled_noise`` (NaN without it).
     """
 
     noise: RobustNoise
@@ -127,6 +134,8 @@ class LearnedNoise:
     unit_run_in: tuple = ()
     run_in_spread: float = 0.0
     run_in_ratio: RunInRatio | None = None
+    coupled_noise: RobustNoise | None = None
+    coupled_loglik: float = math.nan
 
     def as_dict(self) -> dict:
         return {**self.noise.as_dict(), "loglik": self.loglik, "n_units": self.n_units,
@@ -292,33 +301,45 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
                             "initial_simplex": x0 + np.vstack([np.zeros(x0.size),
                                                                np.eye(x0.size)])})
     noise, loglik, taus, spread, ratio = _noise(res.x, k_ref), -float(res.fun), (), 0.0, None
+    coupled = (None, math.nan)
     if random_run_in:
         theta = np.asarray(res.x[:4], dtype=float)
-        for _ in range(sweeps):
-            xs, ses = _unit_log_run_in(ms, arrays, noise, gate)
-            taus = tuple(float(v) for v in np.exp(xs))
 
-            def nll_units(th, taus=taus):
+        def fit_units(theta, taus, priors):
+            """The intensities with each unit's time constant and prior held."""
+            def nll_units(th):
                 nz = _noise(np.r_[th, 0.0], k_ref)
                 tot = 0.0
-                for m, a, tu in zip(ms, arrays, taus):
-                    tot += unit_loglik(m.with_noise(replace(nz, run_in=tu)), a, gate=gate)
+                for m, a, tu, pr in zip(ms, arrays, taus, priors):
+                    tot += unit_loglik(m.with_noise(replace(nz, run_in=tu), prior=pr), a,
+                                       gate=gate)
                 return -tot if math.isfinite(tot) else 1e300
 
             r = minimize(nll_units, theta, method="Nelder-Mead",
                          options={"maxfev": int(max_evals), "xatol": 1e-3, "fatol": 1e-3,
                                   "initial_simplex": theta + np.vstack([np.zeros(4),
                                                                         np.eye(4)])})
-            theta, loglik = np.asarray(r.x, dtype=float), -float(r.fun)
+            return np.asarray(r.x, dtype=float), -float(r.fun)
+
+        for _ in range(sweeps):
+            xs, ses = _unit_log_run_in(ms, arrays, noise, gate)
+            taus = tuple(float(v) for v in np.exp(xs))
+            theta, loglik = fit_units(theta, taus, [m.prior for m in ms])
             noise = _noise(np.r_[theta, 0.0], k_ref)
         xs, ses = _unit_log_run_in(ms, arrays, noise, gate)
         centre, spread = _random_effects(xs, ses)
         noise, taus = replace(noise, run_in=math.exp(centre)), tuple(float(v) for v in
                                                                     np.exp(xs))
         ratio = learn_run_in_ratio(ms, noise, taus, gate=gate)
+        # the intensities again with each unit's excess coupled to its coefficient at its
+        # own time constant: the prior the forecasts of the coupled forms use
+        priors = [replace(m.prior, K_run_ratio=r, K_run_rel_sd=sd)
+                  for m, (r, sd) in zip(ms, (ratio.at(t) for t in taus))]
+        th_c, ll_c = fit_units(theta, taus, priors)
+        coupled = (replace(_noise(np.r_[th_c, 0.0], k_ref), run_in=noise.run_in), ll_c)
     n_read = int(sum(np.isfinite(a[3]).sum() for a in arrays))
     return LearnedNoise(noise, loglik, len(ms), n_read, temperature_dependent, running_in,
-                        taus, spread, ratio)
+                        taus, spread, ratio, *coupled)
 
 
 def learn_run_in_ratio(models: Sequence[ClutchRobustModel], noise: RobustNoise,

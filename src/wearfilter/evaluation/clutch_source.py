@@ -462,6 +462,8 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
         for name, (td, ri) in ROBUST_FORMS.items():
             noise, spread = learned[name].noise, spreads[name]
             ratio = learned[name].run_in_ratio if coupled and ri else None
+            if ratio is not None:  # the intensities learned with that prior
+                noise = learned[name].coupled_noise
             variants = RUN_IN_NODES if ri and spread > 0 else {"": (0.0, 1.0)}
             for suffix, (z, w) in variants.items():
                 vname = name + suffix
@@ -475,7 +477,7 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
                                 learned[name], w / len(ROBUST_FORMS))
         case._cache[key] = forms
     probs = []
-    for name, (model, fit, _) in case._cache[key].items():
+    for name, (model, _, _) in case._cache[key].items():
 
         def future(k, belief, rng, model=model, proj=proj, climate=climate, slope=slope):
             shift, spread = proj.moments(k)
@@ -485,7 +487,7 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
                  "projection_mean": shift, "projection_slope": slope, "climate": climate,
                  **settings})
 
-        diag = {f"{name}_{k}": v for k, v in fit.noise.as_dict().items()
+        diag = {f"{name}_{k}": v for k, v in model.noise.as_dict().items()
                 if k in ("K_walk", "bias_walk", "stroke_sd")}
         if model.prior.K_run_ratio is not None:
             diag[f"{name}_run_in_ratio"] = model.prior.K_run_ratio
