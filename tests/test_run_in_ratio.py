@@ -124,20 +124,17 @@ def test_learn_noise_carries_the_ratio_only_with_random_run_in():
     assert shared.coupled_noise is None and math.isnan(shared.coupled_loglik)
     c = rand.coupled_noise
     assert c.run_in == rand.noise.run_in
-    at_start = 0.0
-    for m, tau in zip(units, rand.unit_run_in):
-        rr, sd = r.at(tau)
-        mm = m.with_noise(replace(rand.noise, run_in=tau), temperature_dependent=False,
-                          running_in=True,
-                          prior=replace(m.prior, K_run_ratio=rr, K_run_rel_sd=sd))
-        at_start += unit_loglik(mm)
-    assert rand.coupled_loglik >= at_start - 1e-9
-    refit = sum(unit_loglik(m.with_noise(replace(c, run_in=tau), temperature_dependent=False,
-                                         running_in=True,
-                                         prior=replace(m.prior, K_run_ratio=r.at(tau)[0],
-                                                       K_run_rel_sd=r.at(tau)[1])))
-                for m, tau in zip(units, rand.unit_run_in))
-    assert refit == pytest.approx(rand.coupled_loglik, rel=1e-9)
+    def fleet_loglik(noise):
+        return sum(unit_loglik(m.with_noise(replace(noise, run_in=tau),
+                                            temperature_dependent=False, running_in=True,
+                                            prior=r.prior(m.prior, tau)))
+                   for m, tau in zip(units, rand.unit_run_in))
+
+    assert rand.coupled_loglik >= fleet_loglik(rand.noise) - 1e-9
+    assert fleet_loglik(c) == pytest.approx(rand.coupled_loglik, rel=1e-9)
+    rr, sd = r.at(100.0)
+    assert r.prior(units[0].prior, 100.0) == replace(units[0].prior, K_run_ratio=rr,
+                                                     K_run_rel_sd=sd)
 
 
 def test_robust_problem_couples_each_time_constant_with_its_ratio():
@@ -162,6 +159,11 @@ def test_robust_problem_couples_each_time_constant_with_its_ratio():
         assert prob.model.prior.K_run_ratio == pytest.approx(r, rel=1e-12)
         assert prob.model.prior.K_run_rel_sd == pytest.approx(sd, rel=1e-12)
         assert prob.model.noise.K_walk == learned[form].coupled_noise.K_walk
+    share = dict(zip(ms.names, (p.model.prior.K_run_ratio for p in ms.problems)))
+    for form in ("running_in_K", "thermal_K"):  # the nodes' shares follow the fleet's line
+        fast, mid, slow = (share[form + s] for s in ("_fast", "", "_slow"))
+        assert (fast - mid) * (mid - slow) > 0
+        assert (fast > slow) == (learned[form].run_in_ratio.slope < 0)
     off = robust_problem(case, {"training_units": 3, "coupled_run_in": False}, "kf")
     assert all(p.model.prior.K_run_ratio is None for p in off.problems)
     assert all(p.model.prior.K_run_rel_sd == 0.5 for p in off.problems)

@@ -36,7 +36,7 @@ from dataclasses import dataclass, replace
 import numba
 import numpy as np
 
-from wearfilter.estimation.clutch_robust import ClutchRobustModel, RobustNoise
+from wearfilter.estimation.clutch_robust import ClutchRobustModel, RobustNoise, RobustPrior
 from wearfilter.estimation.kalman_core import DEFAULT_GATE
 from wearfilter.util.validate import check_int, check_positive
 
@@ -91,6 +91,12 @@ class RunInRatio:
         nu = max(self.dof, 3)
         var = self.resid_var * (1.0 + 1.0 / self.n_units + lever) * nu / (nu - 2.0)
         return self.intercept + self.slope * x, math.sqrt(var)
+
+    def prior(self, prior: RobustPrior, run_in: float) -> RobustPrior:
+        """``prior`` with the running-in excess coupled to the coefficient at time constant
+        ``run_in`` [engagements]: ``K_run_ratio`` and ``K_run_rel_sd`` from :meth:`at`."""
+        r, sd = self.at(run_in)
+        return replace(prior, K_run_ratio=r, K_run_rel_sd=sd)
 
 
 @dataclass(frozen=True)
@@ -333,8 +339,7 @@ def learn_noise(models: Sequence[ClutchRobustModel], *, temperature_dependent: b
         ratio = learn_run_in_ratio(ms, noise, taus, gate=gate)
         # the intensities again with each unit's excess coupled to its coefficient at its
         # own time constant: the prior the forecasts of the coupled forms use
-        priors = [replace(m.prior, K_run_ratio=r, K_run_rel_sd=sd)
-                  for m, (r, sd) in zip(ms, (ratio.at(t) for t in taus))]
+        priors = [ratio.prior(m.prior, t) for m, t in zip(ms, taus)]
         th_c, ll_c = fit_units(theta, taus, priors)
         coupled = (replace(_noise(np.r_[th_c, 0.0], k_ref), run_in=noise.run_in), ll_c)
     n_read = int(sum(np.isfinite(a[3]).sum() for a in arrays))

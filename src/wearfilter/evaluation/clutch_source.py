@@ -468,16 +468,13 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
             for suffix, (z, w) in variants.items():
                 vname = name + suffix
                 nz = dataclasses.replace(noise, run_in=noise.run_in * math.exp(z * spread))
-                pr = base.prior
-                if ratio is not None:  # the excess's share of K at this time constant
-                    r, r_sd = ratio.at(nz.run_in)
-                    pr = dataclasses.replace(pr, K_run_ratio=r, K_run_rel_sd=r_sd)
+                # the excess's share of K at this time constant
+                pr = base.prior if ratio is None else ratio.prior(base.prior, nz.run_in)
                 forms[vname] = (base.with_noise(nz, temperature_dependent=td, running_in=ri,
-                                                prior=pr),
-                                learned[name], w / len(ROBUST_FORMS))
+                                                prior=pr), w / len(ROBUST_FORMS))
         case._cache[key] = forms
     probs = []
-    for name, (model, _, _) in case._cache[key].items():
+    for name, (model, _) in case._cache[key].items():
 
         def future(k, belief, rng, model=model, proj=proj, climate=climate, slope=slope):
             shift, spread = proj.moments(k)
@@ -503,7 +500,7 @@ def robust_problem(case: ClutchCase, settings: Mapping, filter_kind: str) -> Mod
             if filter_kind == "pf" else {}, diagnostics=diag))
         for form, sd in case._cache[("run_in_spread", n_train)].items():
             diag[f"{form}_run_in_spread"] = sd
-    prior = tuple(w for _, _, w in case._cache[key].values())
+    prior = tuple(w for _, w in case._cache[key].values())
     return ModelSet(tuple(probs), tuple(case._cache[key]), prior=prior, weight_filter="kf")
 
 
